@@ -1,0 +1,1 @@
+"""The ``teleop-study`` command line: one module per sub-command."""

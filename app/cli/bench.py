@@ -1,0 +1,34 @@
+"""``teleop-study bench {train,deploy}``: benchmarks with their references, side by side."""
+
+from __future__ import annotations
+
+import argparse
+
+from app.cli.common import add_json_option, write_json
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("bench", help="benchmarks (training speed, deployment latency)")
+    bsub = p.add_subparsers(dest="bench", required=True, metavar="BENCH")
+    t = bsub.add_parser("train", help="batched trainer vs the plain PyTorch loop; 500-epoch study maps")
+    t.add_argument("--epochs", type=int, default=6, help="epochs per speed measurement (default 6)")
+    t.add_argument("--study-epochs", type=int, default=500, help="epochs of the study-map runs (default 500)")
+    add_json_option(t)
+    t.set_defaults(run=run_train)
+    d = bsub.add_parser("deploy", help="latency of one (x, a) through each deployed variant")
+    add_json_option(d)
+    d.set_defaults(run=run_deploy)
+
+
+def run_train(args: argparse.Namespace) -> int:
+    from bench.train import run
+
+    write_json(args.json, run(epochs=args.epochs, study_epochs=args.study_epochs))
+    return 0
+
+
+def run_deploy(args: argparse.Namespace) -> int:
+    from bench.deploy import run
+
+    write_json(args.json, run())
+    return 0

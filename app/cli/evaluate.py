@@ -1,0 +1,112 @@
+"""``teleop-study eval {regression,linearity,simteleop}``: the paper's offline experiments."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+
+from app.cli.common import add_json_option, add_training_options, train_config, variant_list, write_json
+
+ALL_VARIANTS = "scl,ae,ae_loss,noah,noah_loss"
+
+
+def _common(p: argparse.ArgumentParser, epochs: int, seeds: int) -> None:
+    p.add_argument("--data", required=True, help="folder of .npy tasks (e.g. RoboTasks9) or one file")
+    p.add_argument("--tasks", nargs="+", help="task names (default: every file in --data)")
+    p.add_argument("--variants", type=variant_list, default=variant_list(ALL_VARIANTS),
+                   help=f"comma-separated variant ids (default {ALL_VARIANTS})")
+    p.add_argument("--seeds", type=int, default=seeds, help=f"seeds per task and variant (default {seeds})")
+    add_training_options(p, epochs=epochs)
+    add_json_option(p)
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("eval", help="offline experiments: regression, linearity, simteleop")
+    esub = p.add_subparsers(dest="experiment", required=True, metavar="EXPERIMENT")
+
+    r = esub.add_parser("regression", help="Table I: log10 test MSE per task and variant, Tukey HSD")
+    _common(r, epochs=1000, seeds=5)
+    r.add_argument("--markdown", metavar="PATH", help="write the Markdown table here too")
+    r.set_defaults(run=run_regression)
+
+    lin = esub.add_parser("linearity", help="Fig. 4: cosine of f and its linearisation against ||a||")
+    _common(lin, epochs=1000, seeds=1)
+    lin.add_argument("--norms", type=float, nargs="+", default=list(np.round(np.linspace(0.1, 3.0, 12), 3)),
+                     help="stick norms (1 = full deflection)")
+    lin.add_argument("--plot", metavar="PNG", default="linearity.png", help="plot file (default linearity.png)")
+    lin.set_defaults(run=run_linearity)
+
+    sim = esub.add_parser("simteleop", help="Fig. 5: simulated teleoperation, map vs its linearisation")
+    _common(sim, epochs=1000, seeds=1)
+    sim.add_argument("--norms", type=float, nargs="+", default=[0.25, 0.5, 1.0, 1.5, 2.0],
+                     help="action (stick) norms")
+    sim.add_argument("--actions", type=int, default=64, help="sampled actions per step (default 64)")
+    sim.add_argument("--trajectories", type=int, default=3, help="demonstrations per task (default 3)")
+    sim.add_argument("--plot", metavar="PNG", default="simteleop.png", help="plot file (default simteleop.png)")
+    sim.set_defaults(run=run_simteleop)
+
+
+def _grid(args: argparse.Namespace):
+    from analysis.offline.grid import load_tasks, train_grid
+
+    splits = load_tasks(args.data, args.tasks, k=args.k)
+    return splits, train_grid(splits, args.variants, list(range(args.seeds)), train_config(args))
+
+
+def _config(args: argparse.Namespace, splits: dict) -> dict:
+    return {"data": str(args.data), "tasks": list(splits), "variants": args.variants, "seeds": args.seeds,
+            "epochs": args.epochs, "k": args.k, "lipschitz_bound": args.lipschitz_bound,
+            "batch_size": 256, "lr": 1e-3, "mse_units": "normalised velocity"}
+
+
+def run_regression(args: argparse.Namespace) -> int:
+    from analysis.offline.regression import markdown_table, regression_table
+
+    splits, grid = _grid(args)
+    table = regression_table(grid)
+    md = markdown_table(table)
+    print(md)
+    if args.markdown:
+        Path(args.markdown).write_text(md + "\n")
+    write_json(args.json, {"config": _config(args, splits), "tasks": table})
+    return 0
+
+
+def run_linearity(args: argparse.Namespace) -> int:
+    from analysis.offline.figures import plot_linearity
+    from models.deploy import deploy
+    from models.evaluation.linearity import linearity_curve
+
+    splits, grid = _grid(args)
+    results = {task: {v: linearity_curve(deploy(ms[0]), splits[task].test[0], np.asarray(args.norms))
+                      for v, ms in per.items()} for task, per in grid.items()}
+    plot = plot_linearity(results, args.plot)
+    for task, per in results.items():
+        for v, c in per.items():
+            print(f"{task:24s} {v:10s} cosine at ||s||={c['stick_norms'][-1]:.2f}: {c['cosine_mean'][-1]:.4f}")
+    print(f"plot: {plot}")
+    write_json(args.json, {"config": _config(args, splits), "plot": str(plot), "tasks": results})
+    return 0
+
+
+def run_simteleop(args: argparse.Namespace) -> int:
+    from analysis.offline.figures import plot_simteleop
+    from models.deploy import deploy
+    from models.evaluation.simteleop import simteleop
+
+    splits, grid = _grid(args)
+    results = {}
+    for task, per in grid.items():
+        trajs = splits[task].demos.trajectories[-args.trajectories:]
+        results[task] = {v: simteleop(deploy(ms[0]), trajs, args.norms, n_actions=args.actions)
+                         for v, ms in per.items()}
+        for v, r in results[task].items():
+            print(f"{task:24s} {v:10s} final distance (map / linearised) at norm {args.norms[-1]}: "
+                  f"{r['nonlinear']['distance_mean'][-1]:.3f} / {r['linearised']['distance_mean'][-1]:.3f}")
+    plot = plot_simteleop(results, args.plot)
+    print(f"plot: {plot}")
+    write_json(args.json, {"config": {**_config(args, splits), "actions": args.actions,
+                                      "trajectories": args.trajectories}, "plot": str(plot), "tasks": results})
+    return 0

@@ -1,0 +1,201 @@
+"""Saved maps: a folder with ``weights.safetensors`` and ``map.json``, and the
+NumPy deployment form that the live controller calls at 60 Hz.
+
+``map.json`` holds the variant, dimensions, data fingerprint and source, k and
+the demonstration's sample period, epochs, seed, validation and test MSE, the
+normalisation, the stick calibration and the package version.
+"""
+
+from __future__ import annotations
+
+import json
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from safetensors import SafetensorError
+from safetensors.numpy import load_file, save_file
+
+from models.data import Normalisation
+from models.errors import InputError, MapFileError
+from models.layers import NUMPY_OPS
+from models.registry import make_variant
+from models.training import TrainedMember
+from models.variants.base import Variant
+
+FORMAT_VERSION = 1
+WEIGHTS_FILE = "weights.safetensors"
+META_FILE = "map.json"
+STICK_PERCENTILE = 95.0  # full stick deflection = this percentile of |latent| on the training data
+
+
+def _package_version() -> str:
+    try:
+        return metadata.version("teleop-study")
+    except metadata.PackageNotFoundError:
+        return "0+unknown"
+
+
+class DeployedMap:
+    """An action map ready to run: ``m(x, a) -> xdot`` and ``m.encode(x, xdot) -> a``.
+
+    Arrays are (batch, dim) in data units: x in the state's units, xdot in state
+    units per k samples (``seconds_per_step`` converts to per second), a in the
+    map's latent units (``latent_from_stick`` maps a stick in [-1, 1] to it).
+    ``dtype``: float32 (default) halves the memory traffic of a call in the live
+    loop; float64 suits finite-difference analysis.
+    """
+
+    def __init__(self, variant: Variant, params: dict[str, np.ndarray], meta: dict[str, Any],
+                 dtype: type = np.float32) -> None:
+        self._v = variant
+        self.dtype = np.dtype(dtype)
+        cast = {k: np.asarray(v, dtype=self.dtype) for k, v in params.items()}  # no member axis
+        # Fortran order makes W.mT, the operand of every product, C-contiguous (faster gemv).
+        self._p = {k: np.asfortranarray(v) if v.ndim == 2 and v.shape[0] > 1 else v
+                   for k, v in variant.deployment_params(cast).items()}
+        self.meta = meta
+        norm = Normalisation.from_json(meta["normalisation"])
+        self._x_mean, self._x_std, self._s = (np.asarray(v, dtype=self.dtype) for v in
+                                              (norm.x_mean, norm.x_std, norm.xdot_scale))
+        self.stick_scale = np.asarray(meta["stick_calibration"]["scale"], dtype=self.dtype)
+
+    variant = property(lambda self: self._v.id, doc="variant id, e.g. 'noah'")
+    velocity_scale = property(lambda self: self._s, doc="(velocity_dim,) RMS of training xdot, data units")
+    state_scale = property(lambda self: self._x_std, doc="(state_dim,) std of training x, data units")
+    k = property(lambda self: int(self.meta["data"]["k"]), doc="samples spanned by one xdot")
+    state_dim = property(lambda self: self._v.state_dim)
+    action_dim = property(lambda self: self._v.action_dim)
+    velocity_dim = property(lambda self: self._v.velocity_dim)
+
+    @property
+    def seconds_per_step(self) -> float | None:
+        """Duration [s] that one xdot spans (k samples), or None if the data had no clock."""
+        period = self.meta["data"].get("sample_period_s")
+        return None if period is None else float(period) * int(self.meta["data"]["k"])
+
+    def latent_from_stick(self, stick: np.ndarray) -> np.ndarray:
+        """Stick deflection in [-1, 1], (batch, action_dim) -> calibrated latent (batch, action_dim)."""
+        return self._check(stick, self.action_dim, "stick") * self.stick_scale
+
+    def _check(self, arr: Any, dim: int, name: str) -> np.ndarray:
+        arr = np.asarray(arr, dtype=self.dtype)
+        if arr.ndim != 2 or arr.shape[1] != dim:
+            raise InputError(f"{name} must have shape (batch, {dim}) for this {self.variant} map, "
+                             f"got {arr.shape}")
+        if not np.isfinite(arr).all():
+            raise InputError(f"{name} contains NaN or infinite values")
+        return arr
+
+    def __call__(self, x: np.ndarray, a: np.ndarray) -> np.ndarray:
+        """f(x, a): (batch, state_dim), (batch, action_dim) -> (batch, velocity_dim)."""
+        x = self._check(x, self.state_dim, "x")
+        a = self._check(a, self.action_dim, "a")
+        if len(x) != len(a):
+            raise InputError(f"x and a need the same batch size, got {len(x)} and {len(a)}")
+        xn = (x - self._x_mean) / self._x_std
+        out = self._v.decode_deployed(self._p, xn, a[:, None, :], NUMPY_OPS, self._s)
+        return out[:, 0] * self._s
+
+    def encode(self, x: np.ndarray, xdot: np.ndarray) -> np.ndarray:
+        """The latent that the deployed map turns back into about xdot: -> (batch, action_dim)."""
+        x = self._check(x, self.state_dim, "x")
+        xdot = self._check(xdot, self.velocity_dim, "xdot")
+        if len(x) != len(xdot):
+            raise InputError(f"x and xdot need the same batch size, got {len(x)} and {len(xdot)}")
+        xn = (x - self._x_mean) / self._x_std
+        a = self._v.encode(self._p, xn, xdot / self._s, NUMPY_OPS)
+        return self._v.deployed_latent(self._p, xn, a[:, None, :], NUMPY_OPS, self._s)[:, 0]
+
+
+def stick_calibration(variant: Variant, params: dict[str, np.ndarray], x: np.ndarray,
+                      xdot: np.ndarray, norm: Normalisation) -> dict[str, Any]:
+    """Per latent axis, the 95th percentile of |deployed latent| over the training tuples."""
+    p = {k: np.asarray(v, dtype=np.float64) for k, v in params.items()}
+    xn = (x - norm.x_mean) / norm.x_std
+    a = variant.encode(p, xn, xdot / norm.xdot_scale, NUMPY_OPS)
+    a = variant.deployed_latent(p, xn, a[:, None, :], NUMPY_OPS, norm.xdot_scale)[:, 0]
+    scale = np.percentile(np.abs(a), STICK_PERCENTILE, axis=0)
+    return {"percentile": STICK_PERCENTILE, "scale": np.maximum(scale, 1e-9).tolist()}
+
+
+def map_metadata(member: TrainedMember) -> dict[str, Any]:
+    """The ``map.json`` contents of a trained member."""
+    splits = member.splits
+    v = member.variant
+    meta = {
+        "format_version": FORMAT_VERSION,
+        "package_version": _package_version(),
+        "variant": v.id,
+        "state_dim": v.state_dim, "action_dim": v.action_dim, "velocity_dim": v.velocity_dim,
+        "decoder_parameters": v.decoder_param_count(),
+        "data": {
+            "source": splits.demos.source, "task": splits.demos.name,
+            "state_keys": list(splits.demos.state_keys) if splits.demos.state_keys else None,
+            "fingerprint": splits.fingerprint, "k": splits.k, "split_seed": splits.split_seed,
+            "sample_period_s": splits.demos.sample_period_s,
+            "tuples": {"train": len(splits.train[0]), "validation": len(splits.validation[0]),
+                       "test": len(splits.test[0])},
+        },
+        "training": {**member.config.to_json(), "seed": member.seed,
+                     "train_seconds": round(member.train_seconds, 3)},
+        "scores": {"validation_mse": member.validation_mse, "test_mse": member.test_mse,
+                   "units": "normalised velocity, mean over tuples and dimensions"},
+        "normalisation": splits.normalisation.to_json(),
+        "stick_calibration": stick_calibration(v, member.params, *splits.train, splits.normalisation),
+    }
+    return meta
+
+
+def deploy(member: TrainedMember, dtype: type = np.float64) -> DeployedMap:
+    """The deployment form of a trained member, without a round trip through disk
+    (float64 by default: this serves the offline analysis)."""
+    return DeployedMap(member.variant, member.params, map_metadata(member), dtype)
+
+
+def save_map(member: TrainedMember, out_dir: str | Path, extra: dict[str, Any] | None = None) -> Path:
+    """Write a trained member as a map folder (``extra`` adds fields to map.json)."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    meta = {**map_metadata(member), **(extra or {})}
+    save_file({k: np.ascontiguousarray(a, dtype=np.float32) for k, a in member.params.items()},
+              str(out / WEIGHTS_FILE))
+    (out / META_FILE).write_text(json.dumps(meta, indent=2))
+    return out
+
+
+def load_map(path: str | Path, dtype: type = np.float32) -> DeployedMap:
+    """Load a map folder written by ``teleop-study train``; errors say what is wrong."""
+    folder = Path(path)
+    if not folder.is_dir():
+        raise MapFileError(f"no map folder at {folder}")
+    meta_path, weights_path = folder / META_FILE, folder / WEIGHTS_FILE
+    for f in (meta_path, weights_path):
+        if not f.is_file():
+            raise MapFileError(f"map folder {folder} is incomplete: {f.name} is missing")
+    try:
+        meta = json.loads(meta_path.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise MapFileError(f"{meta_path} is not valid JSON ({exc})") from exc
+    required = ("variant", "state_dim", "action_dim", "velocity_dim", "normalisation",
+                "stick_calibration", "data")
+    missing = [k for k in required if not isinstance(meta, dict) or k not in meta]
+    if missing:
+        raise MapFileError(f"{meta_path} lacks the fields {missing}")
+    variant = make_variant(meta["variant"], meta["state_dim"], meta["action_dim"], meta["velocity_dim"])
+    try:
+        params = load_file(str(weights_path))
+    except (SafetensorError, OSError, ValueError) as exc:
+        raise MapFileError(f"{weights_path} is corrupt or not a safetensors file ({exc})") from exc
+    specs = variant.param_specs()
+    if set(params) != set(specs):
+        raise MapFileError(f"{weights_path} does not match a {variant.id} map: missing "
+                           f"{sorted(set(specs) - set(params))}, unexpected {sorted(set(params) - set(specs))}")
+    for name, spec in specs.items():
+        if params[name].shape != spec.shape:
+            raise MapFileError(f"{weights_path}: {name} has shape {params[name].shape}, "
+                               f"expected {spec.shape} for the dimensions in {META_FILE}")
+        if not np.isfinite(params[name]).all():
+            raise MapFileError(f"{weights_path}: {name} contains NaN or infinite values")
+    return DeployedMap(variant, params, meta, dtype)

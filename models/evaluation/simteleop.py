@@ -1,0 +1,60 @@
+"""Simulated teleoperation (paper Fig. 5).
+
+A simulated user reaches the end x* of a demonstration from its start, through
+via-points of it, choosing at every step the best of n sampled actions,
+``a_t = argmin_a ||x_goal - x_t - nu f(x_t, a)||^2`` (normalised state units), with
+actions drawn from the disc of a given stick norm. The same is run with the
+linearisation f(x, 0) + J_a f(x, 0) a in place of f.
+"""
+
+from __future__ import annotations
+
+from typing import Callable
+
+import numpy as np
+
+from models.deploy import DeployedMap
+from models.evaluation.sampling import disc_sticks, jacobian_at_zero
+
+Map = Callable[[np.ndarray, np.ndarray], np.ndarray]
+
+
+def linearised(m: DeployedMap) -> Map:
+    """The map's linearisation at a = 0, recomputed at every state."""
+    def f(x: np.ndarray, a: np.ndarray) -> np.ndarray:
+        f0, jac = jacobian_at_zero(m, x[:1], m.action_dim)
+        return f0 + (jac @ a[:, :, None])[:, :, 0]
+    return f
+
+
+def reach(f: Map, m: DeployedMap, trajectory: np.ndarray, stick_norm: float, n_actions: int = 64,
+          via_every: int = 100, slack: float = 1.5, seed: int = 0) -> float:
+    """Final distance to the trajectory's end (state-std units) after following its via-points.
+
+    trajectory: (T, state_dim); one step moves by nu f with nu = 1/k (about one sample),
+    and each via-point gets ``slack * via_every`` steps."""
+    rng = np.random.default_rng(seed)
+    sticks = disc_sticks(n_actions, stick_norm, rng)
+    actions = m.latent_from_stick(sticks)
+    nu = 1.0 / m.k
+    scale = m.state_scale
+    via = list(trajectory[via_every::via_every]) + [trajectory[-1]]
+    x = trajectory[0].copy()
+    for goal in via:
+        for _ in range(int(slack * via_every)):
+            cand = x + nu * f(np.repeat(x[None], n_actions, 0), actions)
+            x = cand[np.argmin((((goal - cand) / scale) ** 2).sum(1))]
+    return float(np.linalg.norm((trajectory[-1] - x) / scale))
+
+
+def simteleop(m: DeployedMap, trajectories: list[np.ndarray], stick_norms: list[float],
+              n_actions: int = 64, via_every: int = 100, seed: int = 0) -> dict:
+    """Final distances per stick norm for the map and its linearisation (mean, std over trajectories)."""
+    out: dict = {"stick_norms": list(map(float, stick_norms)), "nonlinear": {}, "linearised": {}}
+    for name, f in (("nonlinear", m), ("linearised", linearised(m))):
+        per_norm = [[reach(f, m, t, r, n_actions, via_every, seed=seed + i) for i, t in enumerate(trajectories)]
+                    for r in stick_norms]
+        out[name] = {"distance_mean": [float(np.mean(d)) for d in per_norm],
+                     "distance_std": [float(np.std(d)) for d in per_norm],
+                     "distance_per_trajectory": per_norm}
+    return out

@@ -1,0 +1,31 @@
+"""AE and AE (Loss): the decoder is an MLP on concat(x, a)."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+from typing import Mapping
+
+from models.layers import Array, ParamSpec, linear_specs, mlp
+from models.registry import register
+from models.variants.base import Variant
+
+HIDDEN = 256
+LAYERS = 3
+
+
+class AutoencoderMap(Variant):
+    """f(x, a) = MLP(concat(x, a)), three layers of 256 tanh units (about 70k parameters)."""
+
+    def decoder_specs(self) -> dict[str, ParamSpec]:
+        sizes = [self.state_dim + self.action_dim] + [HIDDEN] * (LAYERS - 1) + [self.velocity_dim]
+        return linear_specs("dec.", sizes)
+
+    def decode(self, p: Mapping[str, Array], x: Array, a: Array, ops: SimpleNamespace) -> Array:
+        xk = x[..., None, :]
+        if a.shape[-2] != 1:  # x for each of the K latent copies
+            xk = ops.expand(xk, (*a.shape[:-1], x.shape[-1]))
+        return mlp(p, "dec.", LAYERS, ops.cat([xk, a], -1), ops)
+
+
+register("ae", AutoencoderMap, display_name="AE")
+register("ae_loss", AutoencoderMap, odd_loss=True, display_name="AE (Loss)")

@@ -1,0 +1,82 @@
+"""The abstract action-map variant: sizes, parameter specs and pure forward passes.
+
+A variant is a conditional autoencoder: an encoder ``g(x, xdot) -> a`` and a
+decoder ``f(x, a) -> xdot`` (the action map). Shapes, with leading axes L =
+(M, B) in training (M ensemble members, B tuples) and L = (B,) in deployment,
+and K latent copies per state (the odd regulariser decodes a, -a and g(x, 0) for
+the same x, so state features are computed once):
+
+- x: (*L, state_dim), xdot: (*L, velocity_dim), a: (*L, K, action_dim)
+- decode(...) -> (*L, K, velocity_dim)
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from types import SimpleNamespace
+from typing import Mapping
+
+from models.layers import Array, ParamSpec, count_params, linear_specs, mlp
+
+ENCODER_HIDDEN = 128  # unspecified by the paper; the action map (decoder) has its sizes
+ENCODER_LAYERS = 3
+
+
+class Variant(ABC):
+    """Base of every action-map architecture; subclasses define the decoder.
+
+    Parameter names start with ``enc.`` (encoder) or ``dec.`` (decoder = action map).
+    """
+
+    #: registry id and the paper's name, set by :func:`models.registry.register`
+    id: str = ""
+    display_name: str = ""
+    #: True for the ``_loss`` variants: train with the odd regulariser
+    odd_loss: bool = False
+    #: True when f(x, -a) = -f(x, a) and f(x, 0) = 0 hold by construction
+    odd_by_construction: bool = False
+
+    def __init__(self, state_dim: int, action_dim: int, velocity_dim: int) -> None:
+        self.state_dim = int(state_dim)
+        self.action_dim = int(action_dim)
+        self.velocity_dim = int(velocity_dim)
+
+    # --- parameters -------------------------------------------------------
+    def param_specs(self) -> dict[str, ParamSpec]:
+        """All parameters of one member: the encoder's and the decoder's."""
+        sizes = [self.state_dim + self.velocity_dim] + [ENCODER_HIDDEN] * (ENCODER_LAYERS - 1)
+        return {**linear_specs("enc.", sizes + [self.action_dim]), **self.decoder_specs()}
+
+    @abstractmethod
+    def decoder_specs(self) -> dict[str, ParamSpec]:
+        """Parameters of the decoder f, each name prefixed ``dec.``."""
+
+    def decoder_param_count(self) -> int:
+        """Scalar parameters of the action map f (what the paper counts)."""
+        return count_params(self.param_specs(), "dec.")
+
+    # --- forward passes -----------------------------------------------------
+    def encode(self, p: Mapping[str, Array], x: Array, xdot: Array, ops: SimpleNamespace) -> Array:
+        """g(x, xdot): (*L, state_dim), (*L, velocity_dim) -> (*L, action_dim)."""
+        return mlp(p, "enc.", ENCODER_LAYERS, ops.cat([x, xdot], -1), ops)
+
+    @abstractmethod
+    def decode(self, p: Mapping[str, Array], x: Array, a: Array, ops: SimpleNamespace) -> Array:
+        """f(x, a) as trained: x (*L, nx), a (*L, K, na) -> (*L, K, d)."""
+
+    def deployment_params(self, p: dict[str, Array]) -> dict[str, Array]:
+        """Parameters rearranged once at load time for fast single-tuple calls
+        (NumPy, no member axis). Default: unchanged."""
+        return p
+
+    def decode_deployed(self, p: Mapping[str, Array], x: Array, a: Array, ops: SimpleNamespace,
+                        velocity_scale: Array) -> Array:
+        """f(x, a) as deployed, in normalised velocity units; ``velocity_scale`` (d,)
+        converts them to data units. Default: the trained decoder."""
+        return self.decode(p, x, a, ops)
+
+    def deployed_latent(self, p: Mapping[str, Array], x: Array, a: Array, ops: SimpleNamespace,
+                        velocity_scale: Array) -> Array:
+        """The deployed map's latent that reproduces what the trained decoder gives
+        for encoder latent a: (*L, K, na) -> same. Used for stick calibration."""
+        return a

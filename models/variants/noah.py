@@ -1,0 +1,71 @@
+"""NOAH and NOAH (Loss): a hypernetwork generates a bias-free odd subnetwork.
+
+Features phi(x) in R^w; layer weights W^i(x) = H^i phi(x) + B^i; subnetwork
+xdot = W^3(x) tanh(W^2(x) tanh(W^1(x) a)). With an odd activation and no
+biases, f(x, -a) = -f(x, a) and f(x, 0) = 0 hold exactly.
+"""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+from typing import Mapping
+
+from models.layers import Array, ParamSpec, linear, linear_specs, mlp
+from models.registry import register
+from models.variants.base import Variant
+
+FEATURES = 48  # w, hypernetwork features
+SUBNET_HIDDEN = 32  # h, units of the generated subnetwork
+FEATURE_LAYERS = 2  # phi: state_dim -> 48 -> 48, tanh
+
+
+class NoahMap(Variant):
+    """About 67k decoder parameters (the paper reports about 65k)."""
+
+    odd_by_construction = True
+
+    def _subnet_shapes(self) -> list[tuple[int, int]]:
+        """(out, in) of the generated layers W^1, W^2, W^3."""
+        h = SUBNET_HIDDEN
+        return [(h, self.action_dim), (h, h), (self.velocity_dim, h)]
+
+    def decoder_specs(self) -> dict[str, ParamSpec]:
+        specs = linear_specs("dec.phi", [self.state_dim] + [FEATURES] * FEATURE_LAYERS)
+        for i, (n_out, n_in) in enumerate(self._subnet_shapes(), start=1):
+            specs[f"dec.H{i}"] = ParamSpec((n_out * n_in, FEATURES), FEATURES * n_in,
+                                           constrain_as=(n_out * n_in, FEATURES))
+            specs[f"dec.B{i}"] = ParamSpec((1, n_out * n_in), n_in, constrain_as=(n_out, n_in))
+        return specs
+
+    def layer_weights(self, p: Mapping[str, Array], x: Array, ops: SimpleNamespace) -> list[Array]:
+        """W^i(x) for i = 1..3: x (*L, nx) -> list of (*L, out_i, in_i)."""
+        phi = mlp(p, "dec.phi", FEATURE_LAYERS, x, ops, out_activation=True)  # (*L, w)
+        lead = x.shape[:-1]
+        shapes = self._subnet_shapes()
+        if "dec.H_all" not in p:
+            return [linear(phi, p[f"dec.H{i}"], p[f"dec.B{i}"]).reshape(*lead, n_out, n_in)
+                    for i, (n_out, n_in) in enumerate(shapes, start=1)]
+        flat = linear(phi, p["dec.H_all"], p["dec.B_all"])  # deployed: one product for all three
+        out, start = [], 0
+        for n_out, n_in in shapes:
+            out.append(flat[..., start:start + n_out * n_in].reshape(*lead, n_out, n_in))
+            start += n_out * n_in
+        return out
+
+    def deployment_params(self, p: dict[str, Array]) -> dict[str, Array]:
+        import numpy as np
+
+        stacked = {"dec.H_all": np.concatenate([p[f"dec.H{i}"] for i in (1, 2, 3)], 0),
+                   "dec.B_all": np.concatenate([p[f"dec.B{i}"] for i in (1, 2, 3)], 1)}
+        return {**p, **stacked}
+
+    def decode(self, p: Mapping[str, Array], x: Array, a: Array, ops: SimpleNamespace) -> Array:
+        # The K latent copies of a state share its generated weights.
+        w1, w2, w3 = self.layer_weights(p, x, ops)
+        z = ops.tanh(w1 @ a.mT)  # (*L, h, K)
+        z = ops.tanh(w2 @ z)
+        return (w3 @ z).mT  # (*L, K, d)
+
+
+register("noah", NoahMap, display_name="NOAH")
+register("noah_loss", NoahMap, odd_loss=True, display_name="NOAH (Loss)")

@@ -1,0 +1,68 @@
+"""SCL: state-conditioned linear, f(x, a) = phi(x) a.
+
+At deployment the columns of the velocity-space matrix diag(s) phi(x) are
+orthonormalised by Gram-Schmidt, so each latent axis moves the robot along a
+unit direction and the two directions are orthogonal.
+"""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+from typing import Mapping
+
+from models.layers import Array, ParamSpec, linear_specs, mlp
+from models.registry import register
+from models.variants.base import Variant
+
+HIDDEN = 256
+LAYERS = 3
+EPS = 1e-12
+
+
+def gram_schmidt(m: Array, ops: SimpleNamespace) -> Array:
+    """Orthonormalise the columns of m: (..., d, n) -> Q (..., d, n), classical
+    Gram-Schmidt column by column (m = Q R with R = Q^T m upper triangular).
+    Inner products are written as matmuls, the cheapest call on tiny arrays."""
+    q_cols: list[Array] = []
+    for j in range(m.shape[-1]):
+        v = m[..., j:j + 1]  # (..., d, 1)
+        for q in q_cols:
+            v = v - (q.mT @ v) * q
+        q_cols.append(v / ((v.mT @ v) ** 0.5 + EPS))
+    return q_cols[0] if len(q_cols) == 1 else ops.cat(q_cols, -1)
+
+
+class StateConditionedLinearMap(Variant):
+    """phi(x): three layers of 256 tanh units giving a d x n matrix (about 71k parameters)."""
+
+    odd_by_construction = True
+
+    def decoder_specs(self) -> dict[str, ParamSpec]:
+        sizes = [self.state_dim] + [HIDDEN] * (LAYERS - 1) + [self.velocity_dim * self.action_dim]
+        return linear_specs("dec.", sizes)
+
+    def matrix(self, p: Mapping[str, Array], x: Array, ops: SimpleNamespace) -> Array:
+        """phi(x): (*L, nx) -> (*L, d, n), in normalised velocity units."""
+        return mlp(p, "dec.", LAYERS, x, ops).reshape(*x.shape[:-1], self.velocity_dim, self.action_dim)
+
+    def decode(self, p: Mapping[str, Array], x: Array, a: Array, ops: SimpleNamespace) -> Array:
+        return (self.matrix(p, x, ops) @ a.mT).mT
+
+    def deployed_matrix(self, p: Mapping[str, Array], x: Array, ops: SimpleNamespace,
+                        velocity_scale: Array) -> Array:
+        """Q (*L, d, n): the columns of diag(s) phi(x), orthonormalised, in data units."""
+        return gram_schmidt(self.matrix(p, x, ops) * velocity_scale.reshape(-1, 1), ops)
+
+    def decode_deployed(self, p, x, a, ops, velocity_scale):
+        q = self.deployed_matrix(p, x, ops, velocity_scale)
+        # Q a is in data units; divide by s to return normalised units like decode().
+        return a @ q.mT / velocity_scale
+
+    def deployed_latent(self, p, x, a, ops, velocity_scale):
+        # a' = R a with R = Q^T diag(s) phi(x): then Q a' = diag(s) phi(x) a.
+        scaled = self.matrix(p, x, ops) * velocity_scale.reshape(-1, 1)
+        q = gram_schmidt(scaled, ops)
+        return (q.mT @ scaled @ a.mT).mT
+
+
+register("scl", StateConditionedLinearMap, display_name="SCL")
