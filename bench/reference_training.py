@@ -58,4 +58,4 @@ def train_plain(x: np.ndarray, xdot: np.ndarray, epochs: int, bound: float = 5.0
                 for w in weights:
                     w.div_(torch.clamp(torch.linalg.matrix_norm(w, ord=2) / bound, min=1.0))
         times.append(time.perf_counter() - t0)
-    return {"epoch_seconds": times, "final_loss": float(loss)}
+    return {"epoch_seconds": times, "final_loss": float(loss.detach())}

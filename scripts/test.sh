@@ -1,0 +1,8 @@
+#!/usr/bin/env bash
+# Install (scripts/setup.sh) and run the whole test suite, slow tests included.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bash scripts/setup.sh
+# The shared data and robot model beside the checkout, where they exist.
+if [ -d ../shared/menagerie ]; then export MENAGERIE_ROOT="${MENAGERIE_ROOT:-$(cd ../shared/menagerie && pwd)}"; fi
+exec .venv/bin/python -m pytest -q "$@"

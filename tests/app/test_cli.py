@@ -1,0 +1,81 @@
+"""The ``teleop-study`` commands as a user runs them, on RoboTasks9 and synthetic data."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from app.cli.main import main
+
+pytestmark = pytest.mark.slow
+
+
+def test_help_lists_the_sub_commands():
+    out = subprocess.run([sys.executable, "-m", "app.cli.main", "--help"], capture_output=True, text=True)
+    assert out.returncode == 0
+    for cmd in ("train", "eval", "audit", "bench"):
+        assert cmd in out.stdout
+
+
+def test_train_then_audit(robottasks9, tmp_path):
+    out, report = tmp_path / "map", tmp_path / "train.json"
+    assert main(["train", "--data", str(robottasks9), "--task", "pouring", "--variant", "noah",
+                 "--epochs", "2", "--seeds", "2", "--out", str(out), "--json", str(report)]) == 0
+    r = json.loads(report.read_text())
+    assert r["variant"] == "noah" and len(r["seeds"]) == 2
+    assert r["validation_mse"] == min(s["validation_mse"] for s in r["seeds"])
+    audit_json = tmp_path / "audit.json"
+    assert main(["audit", str(out), "--json", str(audit_json)]) == 0
+    a = json.loads(audit_json.read_text())
+    assert a["oddness_error"] == 0.0 and a["drift"] == 0.0  # NOAH is odd by construction
+    assert 0 <= a["monotonicity_violation_rate"] <= 1 and a["lipschitz_stick_max"] > 0
+    assert a["states"] == 450  # the test split of pouring
+
+
+def test_eval_regression_json_and_markdown(robottasks9, tmp_path):
+    js, md = tmp_path / "reg.json", tmp_path / "table.md"
+    assert main(["eval", "regression", "--data", str(robottasks9), "--tasks", "pouring", "scoop",
+                 "--variants", "scl,noah", "--seeds", "2", "--epochs", "2",
+                 "--json", str(js), "--markdown", str(md)]) == 0
+    r = json.loads(js.read_text())
+    assert r["config"]["seeds"] == 2 and r["config"]["tasks"] == ["pouring", "scoop"]
+    for task in ("pouring", "scoop"):
+        for v in ("scl", "noah"):
+            cell = r["tasks"][task][v]
+            assert len(cell["log10_mse_per_seed"]) == 2
+            assert cell["log10_mse_mean"] == pytest.approx(np.mean(cell["log10_mse_per_seed"]))
+            assert isinstance(cell["significant_vs_best"], bool)
+    table = md.read_text()
+    assert "| Task | SCL | NOAH |" in table and "| pouring |" in table
+
+
+def test_eval_linearity_and_simteleop_write_json_and_png(robottasks9, tmp_path):
+    js, png = tmp_path / "lin.json", tmp_path / "lin.png"
+    assert main(["eval", "linearity", "--data", str(robottasks9), "--tasks", "pouring",
+                 "--variants", "scl,ae", "--epochs", "2", "--norms", "0.5", "2",
+                 "--json", str(js), "--plot", str(png)]) == 0
+    lin = json.loads(js.read_text())["tasks"]["pouring"]
+    assert lin["scl"]["cosine_mean"] == pytest.approx([1.0, 1.0], abs=1e-6)  # SCL is linear
+    assert png.stat().st_size > 10_000
+    js, png = tmp_path / "sim.json", tmp_path / "sim.png"
+    assert main(["eval", "simteleop", "--data", str(robottasks9), "--tasks", "pouring",
+                 "--variants", "noah", "--epochs", "2", "--norms", "1", "--actions", "16",
+                 "--trajectories", "1", "--json", str(js), "--plot", str(png)]) == 0
+    sim = json.loads(js.read_text())["tasks"]["pouring"]["noah"]
+    assert set(sim) >= {"nonlinear", "linearised"} and sim["nonlinear"]["distance_mean"][0] >= 0
+    assert png.exists()
+
+
+def test_bad_input_gives_a_clear_error_and_exit_code(tmp_path, capsys):
+    assert main(["train", "--data", str(tmp_path / "none.npy"), "--variant", "ae", "--out",
+                 str(tmp_path / "m")]) == 2
+    assert "demonstration data not found" in capsys.readouterr().err
+    assert main(["audit", str(tmp_path / "nomap")]) == 2
+    assert "no map folder" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["train", "--data", "x.npy", "--variant", "vae", "--out", "m"])
+    assert "known variants: ae, ae_loss, noah, noah_loss, scl" in capsys.readouterr().err

@@ -1,0 +1,101 @@
+"""Saved maps: round trip, the contract of DESIGN.md section 5, and every bad input."""
+
+from __future__ import annotations
+
+import json
+import shutil
+
+import numpy as np
+import pytest
+
+from models import InputError, MapFileError, UnknownVariantError, known_variants, load_map
+from models.deploy import META_FILE, WEIGHTS_FILE, deploy, save_map
+
+
+@pytest.mark.parametrize("variant", known_variants())
+def test_save_load_gives_identical_outputs(variant, quick_members, synthetic_splits, tmp_path):
+    member = quick_members[variant]
+    folder = save_map(member, tmp_path / variant)
+    loaded = load_map(folder, dtype=np.float64)
+    x, xdot = (arr[:16] for arr in synthetic_splits.test)
+    a = loaded.latent_from_stick(np.random.default_rng(0).uniform(-1, 1, (16, 2)))
+    np.testing.assert_array_equal(loaded(x, a), deploy(member)(x, a))
+    np.testing.assert_array_equal(loaded.encode(x, xdot), deploy(member).encode(x, xdot))
+    assert (loaded.variant, loaded.state_dim, loaded.action_dim) == (variant, 7, 2)
+    meta = json.loads((folder / META_FILE).read_text())
+    for key in ("variant", "package_version", "normalisation", "stick_calibration"):
+        assert key in meta
+    assert meta["data"]["fingerprint"] == synthetic_splits.fingerprint
+    assert meta["training"]["seed"] == 0 and meta["training"]["epochs"] == 2
+    assert meta["scores"]["validation_mse"] == pytest.approx(member.validation_mse)
+    # float32 (the live default) agrees closely with float64
+    np.testing.assert_allclose(load_map(folder)(x, a), loaded(x, a), rtol=1e-4,
+                               atol=1e-5 * np.abs(loaded(x, a)).max())
+
+
+@pytest.fixture()
+def saved(quick_members, tmp_path):
+    return save_map(quick_members["noah"], tmp_path / "noah")
+
+
+def test_wrong_dimension_is_named(saved):
+    m = load_map(saved)
+    with pytest.raises(InputError, match=r"x must have shape \(batch, 7\).*got \(1, 6\)"):
+        m(np.zeros((1, 6)), np.zeros((1, 2)))
+    with pytest.raises(InputError, match=r"a must have shape \(batch, 2\)"):
+        m(np.zeros((1, 7)), np.zeros(2))
+    with pytest.raises(InputError, match="same batch size"):
+        m(np.zeros((2, 7)), np.zeros((3, 2)))
+
+
+def test_nan_and_inf_are_refused(saved):
+    m = load_map(saved)
+    with pytest.raises(InputError, match="NaN or infinite"):
+        m(np.full((1, 7), np.nan), np.zeros((1, 2)))
+    with pytest.raises(InputError, match="NaN or infinite"):
+        m(np.zeros((1, 7)), np.array([[np.inf, 0.0]]))
+
+
+def test_missing_folder_and_files(saved, tmp_path):
+    with pytest.raises(MapFileError, match="no map folder"):
+        load_map(tmp_path / "nowhere")
+    (saved / WEIGHTS_FILE).unlink()
+    with pytest.raises(MapFileError, match=f"{WEIGHTS_FILE} is missing"):
+        load_map(saved)
+
+
+def test_corrupt_weights(saved):
+    (saved / WEIGHTS_FILE).write_bytes(b"not a safetensors file at all")
+    with pytest.raises(MapFileError, match="corrupt"):
+        load_map(saved)
+
+
+def test_corrupt_or_incomplete_metadata(saved):
+    meta = json.loads((saved / META_FILE).read_text())
+    (saved / META_FILE).write_text("{ half a json")
+    with pytest.raises(MapFileError, match="not valid JSON"):
+        load_map(saved)
+    (saved / META_FILE).write_text(json.dumps({k: v for k, v in meta.items() if k != "normalisation"}))
+    with pytest.raises(MapFileError, match="normalisation"):
+        load_map(saved)
+    (saved / META_FILE).write_text(json.dumps({**meta, "variant": "vae"}))
+    with pytest.raises(UnknownVariantError, match="known variants"):
+        load_map(saved)
+
+
+def test_weights_of_another_shape(saved, quick_members, tmp_path):
+    other = save_map(quick_members["ae"], tmp_path / "ae")
+    shutil.copy(other / WEIGHTS_FILE, saved / WEIGHTS_FILE)
+    with pytest.raises(MapFileError, match="does not match a noah map"):
+        load_map(saved)
+    meta = json.loads((saved / META_FILE).read_text())
+    (saved / META_FILE).write_text(json.dumps({**meta, "variant": "ae", "state_dim": 8}))
+    with pytest.raises(MapFileError, match="expected"):
+        load_map(saved)
+
+
+def test_stick_calibration_maps_full_deflection_to_typical_latent(saved, synthetic_splits):
+    m = load_map(saved, dtype=np.float64)
+    a = np.abs(m.encode(*synthetic_splits.train))
+    share_inside = (a <= m.stick_scale).mean(0)
+    np.testing.assert_allclose(share_inside, 0.95, atol=0.01)

@@ -1,0 +1,60 @@
+"""Training: Lipschitz bound, determinism, recovery of a known map, the odd regulariser."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from models import known_variants
+from models.deploy import deploy
+from models.evaluation.properties import audit_map
+from models.lipschitz import spectral_norms
+from models.training import TrainConfig, train_ensemble
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.mark.parametrize("variant", known_variants())
+def test_every_constrained_matrix_meets_the_bound(variant, synthetic_splits):
+    bound = 0.8  # tight, so the projection must act
+    member = train_ensemble(variant, [synthetic_splits], [0], TrainConfig(epochs=2, lipschitz_bound=bound),
+                            progress=False)[0]
+    norms = spectral_norms(member.variant.param_specs(), member.params)
+    assert len(norms) >= 5
+    assert max(norms.values()) <= bound * (1 + 1e-5), norms
+    assert max(norms.values()) >= bound * 0.99  # the bound was active
+
+
+def test_without_a_bound_matrices_grow_past_it(synthetic_splits):
+    member = train_ensemble("ae", [synthetic_splits], [0], TrainConfig(epochs=2, lipschitz_bound=None),
+                            progress=False)[0]
+    assert max(spectral_norms(member.variant.param_specs(), member.params).values()) > 0.8
+
+
+def test_a_seed_is_deterministic_alone_and_in_an_ensemble(synthetic_splits):
+    cfg = TrainConfig(epochs=2)
+    a = train_ensemble("noah", [synthetic_splits], [3], cfg, progress=False)[0]
+    b = train_ensemble("noah", [synthetic_splits], [3], cfg, progress=False)[0]
+    trio = train_ensemble("noah", [synthetic_splits] * 3, [1, 3, 5], cfg, progress=False)
+    for name in a.params:
+        np.testing.assert_array_equal(a.params[name], b.params[name])
+        np.testing.assert_allclose(trio[1].params[name], a.params[name], rtol=1e-4, atol=1e-5)
+    assert not np.allclose(trio[0].params["dec.H2"], trio[1].params["dec.H2"])
+
+
+@pytest.mark.parametrize("variant", known_variants())
+def test_training_recovers_a_known_state_conditioned_linear_map(variant, synthetic_splits):
+    member = train_ensemble(variant, [synthetic_splits], [0], TrainConfig(epochs=60), progress=False)[0]
+    xdot = synthetic_splits.test[1] / synthetic_splits.normalisation.xdot_scale
+    variance = xdot.var(0).mean()
+    assert member.test_mse <= 0.01 * variance, (member.test_mse, variance)
+
+
+def test_odd_regulariser_lowers_oddness_error(synthetic_splits):
+    cfg = TrainConfig(epochs=25)
+    errors = {}
+    for v in ("ae", "ae_loss", "noah_loss"):
+        member = train_ensemble(v, [synthetic_splits], [0], cfg, progress=False)[0]
+        errors[v] = audit_map(deploy(member), synthetic_splits.test[0])["oddness_error"]
+    assert errors["ae_loss"] < errors["ae"], errors
+    assert errors["noah_loss"] < errors["ae"], errors
