@@ -95,8 +95,7 @@ class DeployedMap:
         if len(x) != len(a):
             raise InputError(f"x and a need the same batch size, got {len(x)} and {len(a)}")
         xn = (x - self._x_mean) / self._x_std
-        out = self._v.decode_deployed(self._p, xn, a[:, None, :], NUMPY_OPS, self._s)
-        return out[:, 0] * self._s
+        return self._v.decode_deployed(self._p, xn, a[:, None, :], NUMPY_OPS, self._s)[:, 0]
 
     def encode(self, x: np.ndarray, xdot: np.ndarray) -> np.ndarray:
         """The latent that the deployed map turns back into about xdot: -> (batch, action_dim)."""

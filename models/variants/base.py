@@ -71,9 +71,9 @@ class Variant(ABC):
 
     def decode_deployed(self, p: Mapping[str, Array], x: Array, a: Array, ops: SimpleNamespace,
                         velocity_scale: Array) -> Array:
-        """f(x, a) as deployed, in normalised velocity units; ``velocity_scale`` (d,)
-        converts them to data units. Default: the trained decoder."""
-        return self.decode(p, x, a, ops)
+        """f(x, a) as deployed, in data units: ``velocity_scale`` (d,) converts the
+        decoder's normalised output. Default: the trained decoder, rescaled."""
+        return self.decode(p, x, a, ops) * velocity_scale
 
     def deployed_latent(self, p: Mapping[str, Array], x: Array, a: Array, ops: SimpleNamespace,
                         velocity_scale: Array) -> Array:

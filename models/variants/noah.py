@@ -38,14 +38,18 @@ class NoahMap(Variant):
         return specs
 
     def layer_weights(self, p: Mapping[str, Array], x: Array, ops: SimpleNamespace) -> list[Array]:
-        """W^i(x) for i = 1..3: x (*L, nx) -> list of (*L, out_i, in_i)."""
+        """W^i(x) for i = 1..3: x (*L, nx) -> list of (*L, out_i, in_i).
+
+        Deployed parameters hold the H^i stacked (see :meth:`deployment_params`), so a
+        live call makes one product instead of three; training keeps them apart,
+        which measured faster there (no copy per step)."""
         phi = mlp(p, "dec.phi", FEATURE_LAYERS, x, ops, out_activation=True)  # (*L, w)
         lead = x.shape[:-1]
         shapes = self._subnet_shapes()
         if "dec.H_all" not in p:
             return [linear(phi, p[f"dec.H{i}"], p[f"dec.B{i}"]).reshape(*lead, n_out, n_in)
                     for i, (n_out, n_in) in enumerate(shapes, start=1)]
-        flat = linear(phi, p["dec.H_all"], p["dec.B_all"])  # deployed: one product for all three
+        flat = linear(phi, p["dec.H_all"], p["dec.B_all"])  # (*L, sum of out_i * in_i)
         out, start = [], 0
         for n_out, n_in in shapes:
             out.append(flat[..., start:start + n_out * n_in].reshape(*lead, n_out, n_in))

@@ -54,9 +54,7 @@ class StateConditionedLinearMap(Variant):
         return gram_schmidt(self.matrix(p, x, ops) * velocity_scale.reshape(-1, 1), ops)
 
     def decode_deployed(self, p, x, a, ops, velocity_scale):
-        q = self.deployed_matrix(p, x, ops, velocity_scale)
-        # Q a is in data units; divide by s to return normalised units like decode().
-        return a @ q.mT / velocity_scale
+        return a @ self.deployed_matrix(p, x, ops, velocity_scale).mT  # Q a, data units
 
     def deployed_latent(self, p, x, a, ops, velocity_scale):
         # a' = R a with R = Q^T diag(s) phi(x): then Q a' = diag(s) phi(x) a.
