@@ -121,7 +121,8 @@ def list_tasks(folder: str | Path) -> list[str]:
     return tasks
 
 
-def _fingerprint(*arrays: np.ndarray) -> str:
+def fingerprint_arrays(*arrays: np.ndarray) -> str:
+    """Short SHA-256 of the arrays' bytes: identifies a data set in map metadata."""
     h = hashlib.sha256()
     for a in arrays:
         h.update(np.ascontiguousarray(a).tobytes())
@@ -146,7 +147,7 @@ def _load_npy(path: Path) -> Demonstrations:
         raise DataError(f"{path}: expected numbers, got dtype {arr.dtype}")
     arr = arr.astype(np.float64)
     _check_finite(arr, path)
-    return Demonstrations(path.stem, list(arr), str(path), None, _fingerprint(arr))
+    return Demonstrations(path.stem, list(arr), str(path), None, fingerprint_arrays(arr))
 
 
 def _load_npz(path: Path, state_keys: tuple[str, ...]) -> Demonstrations:
@@ -169,7 +170,8 @@ def _load_npz(path: Path, state_keys: tuple[str, ...]) -> Demonstrations:
     _check_finite(state, path)
     period = float(contents["sample_period_s"]) if "sample_period_s" in contents else None
     trajs = np.split(state, np.cumsum(lengths)[:-1])
-    return Demonstrations(path.stem, trajs, str(path), period, _fingerprint(state, lengths), tuple(state_keys))
+    return Demonstrations(path.stem, trajs, str(path), period, fingerprint_arrays(state, lengths),
+                          tuple(state_keys))
 
 
 def finite_differences(traj: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:

@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from types import SimpleNamespace
-from typing import Any, Callable, Mapping
+from typing import Any, Mapping
 
 import numpy as np
 import torch
@@ -97,6 +97,3 @@ def count_params(specs: Mapping[str, ParamSpec], prefix: str = "") -> int:
     """Number of scalar parameters of one member whose names start with ``prefix``."""
     return sum(math.prod(s.shape) for n, s in specs.items() if n.startswith(prefix))
 
-
-Ops = SimpleNamespace
-ForwardFn = Callable[..., Array]

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from models.data import Demonstrations, _fingerprint
+from models.data import Demonstrations, fingerprint_arrays
 
 
 def known_matrix(x: np.ndarray, rng_seed: int = 1234) -> np.ndarray:
@@ -44,7 +44,7 @@ def linear_map_demonstrations(n_trajectories: int = 32, lengths: int | list[int]
         trajs.append(np.asarray(traj))
     flat = np.concatenate(trajs)
     return Demonstrations("synthetic_linear", trajs, f"synthetic(seed={seed})", 1 / 60,
-                          _fingerprint(flat, np.asarray(lengths)))
+                          fingerprint_arrays(flat, np.asarray(lengths)))
 
 
 def study_sized_lengths(tuples: int = 9270, trajectories: int = 32, k: int = 3) -> list[int]:

@@ -37,6 +37,7 @@ class TrainConfig:
     lipschitz_bound: float | None = 5.0  # per weight matrix; None switches the projection off
     power_iterations: int = 1
     odd_weight: float = 1.0
+    action_dim: int = 2  # latent actions: the joystick's two axes
 
     def __post_init__(self) -> None:
         if self.epochs < 1 or self.batch_size < 1 or self.lr <= 0:
@@ -122,7 +123,7 @@ def train_ensemble(variant_id: str, members: list[TupleSplits], seeds: list[int]
     if len(members) != len(seeds) or not members:
         raise ValueError(f"need one seed per member, got {len(members)} members and {len(seeds)} seeds")
     first = members[0]
-    variant = make_variant(variant_id, first.train[0].shape[1], 2, first.train[1].shape[1])
+    variant = make_variant(variant_id, first.train[0].shape[1], config.action_dim, first.train[1].shape[1])
     specs = variant.param_specs()
     params = {n: t.requires_grad_() for n, t in init_params(specs, seeds).items()}
     opt = torch.optim.Adam(params.values(), lr=config.lr, fused=True)
