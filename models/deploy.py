@@ -51,14 +51,15 @@ class DeployedMap:
                  dtype: type = np.float32) -> None:
         self._v = variant
         self.dtype = np.dtype(dtype)
-        cast = {k: np.asarray(v, dtype=self.dtype) for k, v in params.items()}  # no member axis
-        # Fortran order makes W.mT, the operand of every product, C-contiguous (faster gemv).
-        self._p = {k: np.asfortranarray(v) if v.ndim == 2 and v.shape[0] > 1 else v
-                   for k, v in variant.deployment_params(cast).items()}
         self.meta = meta
         norm = Normalisation.from_json(meta["normalisation"])
-        self._x_mean, self._x_std, self._s = (np.asarray(v, dtype=self.dtype) for v in
-                                              (norm.x_mean, norm.x_std, norm.xdot_scale))
+        self._x_std, self._s = (np.asarray(v, dtype=self.dtype) for v in (norm.x_std, norm.xdot_scale))
+        # rearranged in float64 (no member axis), then cast; Fortran order makes W.mT,
+        # the operand of every product, C-contiguous (faster gemv)
+        deployed = variant.deployment_params({k: np.asarray(v, dtype=np.float64) for k, v in params.items()},
+                                             norm.x_mean, norm.x_std)
+        self._p = {k: (np.asfortranarray if v.ndim == 2 and v.shape[0] > 1 else np.asarray)(v, dtype=self.dtype)
+                   for k, v in deployed.items()}
         self.stick_scale = np.asarray(meta["stick_calibration"]["scale"], dtype=self.dtype)
 
     variant = property(lambda self: self._v.id, doc="variant id, e.g. 'noah'")
@@ -94,8 +95,8 @@ class DeployedMap:
         a = self._check(a, self.action_dim, "a")
         if len(x) != len(a):
             raise InputError(f"x and a need the same batch size, got {len(x)} and {len(a)}")
-        xn = (x - self._x_mean) / self._x_std
-        return self._v.decode_deployed(self._p, xn, a[:, None, :], NUMPY_OPS, self._s)[:, 0]
+        # the deployed parameters take raw states (normalisation folded in at load)
+        return self._v.decode_deployed(self._p, x, a[:, None, :], NUMPY_OPS, self._s)[:, 0]
 
     def encode(self, x: np.ndarray, xdot: np.ndarray) -> np.ndarray:
         """The latent that the deployed map turns back into about xdot: -> (batch, action_dim)."""
@@ -103,9 +104,8 @@ class DeployedMap:
         xdot = self._check(xdot, self.velocity_dim, "xdot")
         if len(x) != len(xdot):
             raise InputError(f"x and xdot need the same batch size, got {len(x)} and {len(xdot)}")
-        xn = (x - self._x_mean) / self._x_std
-        a = self._v.encode(self._p, xn, xdot / self._s, NUMPY_OPS)
-        return self._v.deployed_latent(self._p, xn, a[:, None, :], NUMPY_OPS, self._s)[:, 0]
+        a = self._v.encode(self._p, x, xdot / self._s, NUMPY_OPS)
+        return self._v.deployed_latent(self._p, x, a[:, None, :], NUMPY_OPS, self._s)[:, 0]
 
 
 def stick_calibration(variant: Variant, params: dict[str, np.ndarray], x: np.ndarray,

@@ -30,8 +30,8 @@ class SpectralProjector:
             n: s.constrain_as for n, s in specs.items() if s.constrain_as is not None}
         self._u: dict[str, torch.Tensor] = {}
         for name, (rows, _) in self._views.items():
-            u = torch.randn(params[name].shape[0], rows, generator=g)
-            self._u[name] = u / u.norm(dim=1, keepdim=True)
+            u = torch.randn(params[name].shape[0], rows, 1, generator=g)
+            self._u[name] = u / u.norm(dim=1, keepdim=True)  # (M, rows, 1)
 
     def _matrix(self, params: Mapping[str, torch.Tensor], name: str) -> torch.Tensor:
         rows, cols = self._views[name]
@@ -39,17 +39,19 @@ class SpectralProjector:
 
     @torch.no_grad()
     def project(self, params: Mapping[str, torch.Tensor]) -> None:
-        """One power-iteration estimate per matrix, then the projection."""
+        """One power-iteration estimate per matrix, then the projection (in place).
+        Written with few calls: their overhead, not arithmetic, dominates here."""
         for name in self._views:
-            w = self._matrix(params, name)
-            u = self._u[name]
+            w = self._matrix(params, name)  # (M, rows, cols)
+            u = self._u[name]  # (M, rows, 1)
             for _ in range(self.iterations):
-                v = torch.nn.functional.normalize((w.mT @ u.unsqueeze(-1)).squeeze(-1), dim=1)
-                wv = (w @ v.unsqueeze(-1)).squeeze(-1)
-                u = torch.nn.functional.normalize(wv, dim=1)
+                v = w.mT @ u  # (M, cols, 1)
+                v /= torch.linalg.vector_norm(v, dim=1, keepdim=True) + 1e-12
+                wv = w @ v  # (M, rows, 1); ||wv|| estimates ||W||_2
+                sigma = torch.linalg.vector_norm(wv, dim=1, keepdim=True)
+                u = wv / (sigma + 1e-12)
             self._u[name] = u
-            sigma = wv.norm(dim=1)
-            w.div_(torch.clamp(sigma / self.bound, min=1.0).view(-1, 1, 1))
+            w /= (sigma / self.bound).clamp_(min=1.0)
 
     @torch.no_grad()
     def project_exact(self, params: Mapping[str, torch.Tensor]) -> None:

@@ -16,6 +16,8 @@ LAYERS = 3
 class AutoencoderMap(Variant):
     """f(x, a) = MLP(concat(x, a)), three layers of 256 tanh units (about 70k parameters)."""
 
+    state_input_layers = (*Variant.state_input_layers, ("dec.W0", "dec.b0"))
+
     def decoder_specs(self) -> dict[str, ParamSpec]:
         sizes = [self.state_dim + self.action_dim] + [HIDDEN] * (LAYERS - 1) + [self.velocity_dim]
         return linear_specs("dec.", sizes)

@@ -64,10 +64,23 @@ class Variant(ABC):
     def decode(self, p: Mapping[str, Array], x: Array, a: Array, ops: SimpleNamespace) -> Array:
         """f(x, a) as trained: x (*L, nx), a (*L, K, na) -> (*L, K, d)."""
 
-    def deployment_params(self, p: dict[str, Array]) -> dict[str, Array]:
-        """Parameters rearranged once at load time for fast single-tuple calls
-        (NumPy, no member axis). Default: unchanged."""
-        return p
+    #: (weight, bias) of every first layer that reads the state x, in its first
+    #: state_dim input columns; deployment folds the state normalisation into them
+    state_input_layers: tuple[tuple[str, str], ...] = (("enc.W0", "enc.b0"),)
+
+    def deployment_params(self, p: dict[str, Array], x_mean: Array, x_std: Array) -> dict[str, Array]:
+        """Parameters rearranged once at load time for fast single-tuple calls (NumPy,
+        no member axis): the deployed layers take raw states, since
+        W (x - mean) / std + b = (W / std) x + (b - W (mean / std))."""
+        out = dict(p)
+        n = self.state_dim
+        for w_name, b_name in self.state_input_layers:
+            w = p[w_name].copy()
+            cols = w[:, :n]
+            out[b_name] = p[b_name] - (cols @ (x_mean / x_std))[None, :]
+            w[:, :n] = cols / x_std
+            out[w_name] = w
+        return out
 
     def decode_deployed(self, p: Mapping[str, Array], x: Array, a: Array, ops: SimpleNamespace,
                         velocity_scale: Array) -> Array:

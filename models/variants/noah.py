@@ -10,6 +10,8 @@ from __future__ import annotations
 from types import SimpleNamespace
 from typing import Mapping
 
+import numpy as np
+
 from models.layers import Array, ParamSpec, linear, linear_specs, mlp
 from models.registry import register
 from models.variants.base import Variant
@@ -22,7 +24,16 @@ FEATURE_LAYERS = 2  # phi: state_dim -> 48 -> 48, tanh
 class NoahMap(Variant):
     """About 67k decoder parameters (the paper reports about 65k)."""
 
+    state_input_layers = (*Variant.state_input_layers, ("dec.phiW0", "dec.phib0"))
+
     odd_by_construction = True
+
+    def __init__(self, state_dim: int, action_dim: int, velocity_dim: int) -> None:
+        super().__init__(state_dim, action_dim, velocity_dim)
+        ends = np.cumsum([0] + [o * i for o, i in self._subnet_shapes()])
+        #: columns of W^i in the stacked product, and the shape of W^i
+        self._stacked_columns = [(slice(int(a), int(b)), shape)
+                                 for a, b, shape in zip(ends[:-1], ends[1:], self._subnet_shapes())]
 
     def _subnet_shapes(self) -> list[tuple[int, int]]:
         """(out, in) of the generated layers W^1, W^2, W^3."""
@@ -50,15 +61,10 @@ class NoahMap(Variant):
             return [linear(phi, p[f"dec.H{i}"], p[f"dec.B{i}"]).reshape(*lead, n_out, n_in)
                     for i, (n_out, n_in) in enumerate(shapes, start=1)]
         flat = linear(phi, p["dec.H_all"], p["dec.B_all"])  # (*L, sum of out_i * in_i)
-        out, start = [], 0
-        for n_out, n_in in shapes:
-            out.append(flat[..., start:start + n_out * n_in].reshape(*lead, n_out, n_in))
-            start += n_out * n_in
-        return out
+        return [flat[..., cols].reshape(*lead, n_out, n_in) for cols, (n_out, n_in) in self._stacked_columns]
 
-    def deployment_params(self, p: dict[str, Array]) -> dict[str, Array]:
-        import numpy as np
-
+    def deployment_params(self, p: dict[str, Array], x_mean: Array, x_std: Array) -> dict[str, Array]:
+        p = super().deployment_params(p, x_mean, x_std)
         stacked = {"dec.H_all": np.concatenate([p[f"dec.H{i}"] for i in (1, 2, 3)], 0),
                    "dec.B_all": np.concatenate([p[f"dec.B{i}"] for i in (1, 2, 3)], 1)}
         return {**p, **stacked}
@@ -66,9 +72,9 @@ class NoahMap(Variant):
     def decode(self, p: Mapping[str, Array], x: Array, a: Array, ops: SimpleNamespace) -> Array:
         # The K latent copies of a state share its generated weights.
         w1, w2, w3 = self.layer_weights(p, x, ops)
-        z = ops.tanh(w1 @ a.mT)  # (*L, h, K)
-        z = ops.tanh(w2 @ z)
-        return (w3 @ z).mT  # (*L, K, d)
+        z = ops.tanh(ops.matvec(w1, a))  # (*L, K, h)
+        z = ops.tanh(ops.matvec(w2, z))
+        return ops.matvec(w3, z)  # (*L, K, d)
 
 
 register("noah", NoahMap, display_name="NOAH")

@@ -35,6 +35,8 @@ def gram_schmidt(m: Array, ops: SimpleNamespace) -> Array:
 class StateConditionedLinearMap(Variant):
     """phi(x): three layers of 256 tanh units giving a d x n matrix (about 71k parameters)."""
 
+    state_input_layers = (*Variant.state_input_layers, ("dec.W0", "dec.b0"))
+
     odd_by_construction = True
 
     def decoder_specs(self) -> dict[str, ParamSpec]:
@@ -46,7 +48,7 @@ class StateConditionedLinearMap(Variant):
         return mlp(p, "dec.", LAYERS, x, ops).reshape(*x.shape[:-1], self.velocity_dim, self.action_dim)
 
     def decode(self, p: Mapping[str, Array], x: Array, a: Array, ops: SimpleNamespace) -> Array:
-        return (self.matrix(p, x, ops) @ a.mT).mT
+        return ops.matvec(self.matrix(p, x, ops), a)
 
     def deployed_matrix(self, p: Mapping[str, Array], x: Array, ops: SimpleNamespace,
                         velocity_scale: Array) -> Array:

@@ -69,8 +69,7 @@ def test_deployed_scl_matrix_has_orthonormal_columns(quick_members, synthetic_sp
     member = quick_members["scl"]
     m = deploy(member)
     x = synthetic_splits.test[0][:20]
-    xn = (x - m._x_mean) / m._x_std
-    q = member.variant.deployed_matrix(m._p, xn, NUMPY_OPS, m.velocity_scale)  # (20, 7, 2)
+    q = member.variant.deployed_matrix(m._p, x, NUMPY_OPS, m.velocity_scale)  # (20, 7, 2), raw x
     np.testing.assert_allclose(q.mT @ q, np.broadcast_to(np.eye(2), (20, 2, 2)), atol=1e-10)
     # and the deployed map is Q a: unit speed per unit latent along each axis
     e1 = np.tile([1.0, 0.0], (20, 1))
@@ -86,6 +85,7 @@ def test_deployed_map_reproduces_encoded_velocity(variant, quick_members, synthe
     x, xdot = (arr[:30] for arr in synthetic_splits.test)
     v = member.variant
     p = {k: val.astype(np.float64) for k, val in member.params.items()}
-    xn, xdn = (x - m._x_mean) / m._x_std, xdot / m.velocity_scale
+    norm = synthetic_splits.normalisation
+    xn, xdn = (x - norm.x_mean) / norm.x_std, xdot / m.velocity_scale
     trained = v.decode(p, xn, v.encode(p, xn, xdn, NUMPY_OPS)[:, None], NUMPY_OPS)[:, 0] * m.velocity_scale
     np.testing.assert_allclose(m(x, m.encode(x, xdot)), trained, rtol=1e-8, atol=1e-10)
