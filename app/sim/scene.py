@@ -20,7 +20,7 @@ class SceneConfig:
     """Geometry of the task; the defaults are reachable from the start pose."""
 
     box_pos: tuple[float, float] = (0.50, -0.30)  # blue box centre (x, y)
-    box_size: tuple[float, float, float] = (0.05, 0.05, 0.06)  # half sizes; top at 0.12
+    box_size: tuple[float, float, float] = (0.05, 0.05, 0.1375)  # half sizes; top at 0.275 m
     cup_radius: float = 0.030
     cup_height: float = 0.085
     cup_wall: float = 0.004
