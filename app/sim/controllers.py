@@ -76,7 +76,7 @@ class ModeSwitching(Controller):
         return np.concatenate([local[:3], rot @ local[3:]])  # rotation about the ee's own axes
 
     def joint_velocity(self, world: World, stick: np.ndarray) -> np.ndarray:
-        jac = site_jacobian(world.model, world.data, world.ee_site, world._dadr)
+        jac = site_jacobian(world.model, world.data, world.ee_site, world.arm_dof_adr)
         return dls_velocity(jac, self.twist(world, stick), self.damping)
 
 

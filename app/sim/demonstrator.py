@@ -16,6 +16,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from app.sim.detectors import SubtaskMonitor
+from app.sim.errors import PlanningError
 from app.sim.ik import solve_pose
 from app.sim.world import World, min_jerk
 
@@ -94,10 +95,11 @@ class Demonstrator:
         w = self.world
         q, out = q_start, []
         for i, wp in enumerate(waypoints):
-            q, err = solve_pose(w.model, w.ee_site, w._qadr, w._dadr, wp.position, wp.rotation.as_matrix(),
-                                q, w.lower, w.upper, posture=q)
+            q, err = solve_pose(w.model, w.ee_site, w.arm_qpos_adr, w.arm_dof_adr, wp.position,
+                                wp.rotation.as_matrix(), q, w.lower, w.upper, posture=q)
             if err > 2e-3:
-                raise RuntimeError(f"waypoint {i} at {np.round(wp.position, 3)} is out of reach (error {err:.3g})")
+                raise PlanningError(f"waypoint {i} at {np.round(wp.position, 3)} is out of reach "
+                                    f"(error {err:.3g})")
             out.append(q)
         return out
 

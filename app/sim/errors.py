@@ -11,3 +11,7 @@ class CommandError(SimError, ValueError):
 
 class RobotModelError(SimError, OSError):
     """The robot model cannot be found or loaded (set MENAGERIE_ROOT offline)."""
+
+
+class PlanningError(SimError, RuntimeError):
+    """A scripted pose the arm cannot reach."""

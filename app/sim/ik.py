@@ -32,21 +32,20 @@ def solve_pose(model: mujoco.MjModel, site_id: int, qadr: np.ndarray, dofs: np.n
     data = mujoco.MjData(model)
     q = np.clip(np.asarray(q_start, dtype=np.float64).copy(), lower, upper)
     posture = q.copy() if posture is None else posture
-    err = np.inf
-    for _ in range(iterations):
+    quat_target, quat_now = np.zeros(4), np.zeros(4)
+    mujoco.mju_mat2Quat(quat_target, np.asarray(rotation, dtype=np.float64).ravel())
+    for i in range(iterations + 1):
         data.qpos[qadr] = q
         mujoco.mj_kinematics(model, data)
         mujoco.mj_comPos(model, data)
         p = data.site_xpos[site_id]
         r = data.site_xmat[site_id].reshape(3, 3)
+        mujoco.mju_mat2Quat(quat_now, r.ravel())
         rot_err = np.zeros(3)
-        mujoco.mju_mat2Quat(quat_t := np.zeros(4), rotation.ravel())
-        mujoco.mju_mat2Quat(quat_c := np.zeros(4), r.ravel())
-        mujoco.mju_subQuat(rot_err, quat_t, quat_c)  # rotation taking current to target, world frame
-        rot_err = r @ rot_err
-        e = np.concatenate([position - p, rot_err])
+        mujoco.mju_subQuat(rot_err, quat_target, quat_now)  # in the site's frame
+        e = np.concatenate([position - p, r @ rot_err])
         err = float(np.linalg.norm(e[:3]) + np.linalg.norm(e[3:]))
-        if err < 1e-5:
+        if err < 1e-5 or i == iterations:  # err always belongs to the q returned
             break
         jac = site_jacobian(model, data, site_id, dofs)
         dq = dls_velocity(jac, e, damping)

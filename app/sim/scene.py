@@ -100,7 +100,8 @@ def build_spec(cfg: SceneConfig = SceneConfig()) -> mujoco.MjSpec:
     spec.option.timestep = 1.0 / 480.0  # 8 physics substeps per 60 Hz control step
     wb = spec.worldbody
     spec.visual.headlight.ambient = [0.35, 0.35, 0.35]
-    wb.add_light(name="sun", pos=[0.4, 0.0, 2.0], dir=[0, 0, -1], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL, diffuse=[0.6, 0.6, 0.6])
+    wb.add_light(name="sun", pos=[0.4, 0.0, 2.0], dir=[0, 0, -1], diffuse=[0.6, 0.6, 0.6],
+                 type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
     wb.add_camera(name="overview", pos=[1.6, -0.9, 1.1], xyaxes=[0.5, 0.87, 0, -0.35, 0.2, 0.92])
     tx, (hx, hy) = cfg.table_center_x, cfg.table_half
     wb.add_geom(name="table", type=GEOM.mjGEOM_BOX, size=[hx, hy, 0.02], pos=[tx, 0, -0.02],

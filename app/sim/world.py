@@ -53,8 +53,9 @@ class World:
         self.substeps = max(1, round(1.0 / (config.control_hz * m.opt.timestep)))
         self.dt = self.substeps * m.opt.timestep  # control period [s]
         joints = [m.joint(n) for n in ARM_JOINTS]
-        self._qadr = np.array([j.qposadr[0] for j in joints])
-        self._dadr = np.array([j.dofadr[0] for j in joints])
+        #: qpos and dof addresses of the 7 arm joints, for IK and readers
+        self.arm_qpos_adr = np.array([j.qposadr[0] for j in joints])
+        self.arm_dof_adr = np.array([j.dofadr[0] for j in joints])
         self._act = np.array([m.actuator(f"actuator{i}").id for i in range(1, 8)])
         self._grip = m.actuator(GRIPPER_ACTUATOR).id
         self._fingers = np.array([m.joint("finger_joint1").qposadr[0], m.joint("finger_joint2").qposadr[0]])
@@ -73,7 +74,7 @@ class World:
     def _initialise(self) -> None:
         m, d = self.model, self.data
         mujoco.mj_resetData(m, d)
-        d.qpos[self._qadr] = self.home
+        d.qpos[self.arm_qpos_adr] = self.home
         d.qpos[self._fingers] = 0.04
         d.ctrl[self._act] = self.home
         d.ctrl[self._grip] = GRIPPER_OPEN
@@ -151,7 +152,7 @@ class World:
 
     # --- what controllers, detectors and recorders read ---------------------
     def joint_positions(self) -> np.ndarray:
-        return self.data.qpos[self._qadr].copy()
+        return self.data.qpos[self.arm_qpos_adr].copy()
 
     def gripper_opening(self) -> float:
         """Distance between the fingers [m]."""
