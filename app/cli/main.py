@@ -5,9 +5,9 @@ from __future__ import annotations
 import argparse
 import sys
 
-from app.cli import audit, bench, evaluate, train
+from app.cli import audit, bench, demos, evaluate, train
 
-COMMANDS = (train, evaluate, audit, bench)
+COMMANDS = (demos, train, evaluate, audit, bench)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -22,11 +22,12 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    from app.sim.errors import SimError
     from models.errors import ModelsError
 
     try:
         return int(args.run(args) or 0)
-    except ModelsError as exc:
+    except (ModelsError, SimError) as exc:
         print(f"teleop-study {args.command}: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from app.sim.demo_file import Trajectory
 from app.sim.detectors import SubtaskMonitor
 from app.sim.errors import PlanningError
 from app.sim.ik import solve_pose
@@ -35,16 +36,6 @@ class Waypoint:
     wait_s: float = 0.0
 
 
-@dataclass
-class Recording:
-    """One demonstration, sampled at the control rate."""
-
-    joint_positions: np.ndarray  # (T, 7) rad
-    gripper: np.ndarray  # (T,) finger opening, m
-    time_s: np.ndarray  # (T,)
-    events: dict[str, float | None]  # subtask -> time [s] or None
-
-
 def side_grasp_rotation(toward: np.ndarray, pitch: float = APPROACH_PITCH_RAD) -> Rotation:
     """EE frame whose z (approach) points horizontally along ``toward`` (2,) and then
     ``pitch`` down, and whose y (the fingers' axis) is horizontal."""
@@ -56,8 +47,11 @@ def side_grasp_rotation(toward: np.ndarray, pitch: float = APPROACH_PITCH_RAD) -
     return Rotation.from_matrix(np.stack([np.cross(y, z), y, z], 1))
 
 
-def task_waypoints(world: World, rng: np.random.Generator) -> list[Waypoint]:
-    """The grab, pour and dispose script for this scene, with small random changes."""
+def task_waypoints(world: World, rng: np.random.Generator, pour_shift: tuple[float, float] = (0.0, 0.0),
+                   release_shift: tuple[float, float] = (0.0, 0.0)) -> list[Waypoint]:
+    """The grab, pour and dispose script for this scene, with small random changes.
+    ``pour_shift`` and ``release_shift`` (x, y) [m] move the pour and the release
+    away from the container and the bin: the near misses the detectors must ignore."""
     s = world.scene
     jitter = lambda scale=0.004: rng.uniform(-scale, scale, 3)  # noqa: E731
     slow = lambda t: t * rng.uniform(0.9, 1.15)  # noqa: E731
@@ -68,8 +62,8 @@ def task_waypoints(world: World, rng: np.random.Generator) -> list[Waypoint]:
     tilted = grasp * Rotation.from_rotvec([0, 0, -POUR_TILT_RAD])
     mouth = tilted.apply(grasp.inv().apply([0, 0, 1.0]))  # where the cup's top points after the turn
     pour_dir = np.array([mouth[0], mouth[1], 0.0]) / max(np.linalg.norm(mouth[:2]), 1e-9)
-    over = np.array([*s.container_pos, s.container_height + 0.14]) - 0.08 * pour_dir
-    above_bin = np.array([*s.bin_pos, s.bin_height + 0.09])
+    over = np.array([*s.container_pos, s.container_height + 0.14]) - 0.08 * pour_dir + [*pour_shift, 0]
+    above_bin = np.array([*s.bin_pos, s.bin_height + 0.09]) + [*release_shift, 0]
     return [
         Waypoint(cup - 0.10 * approach + jitter(), grasp, slow(2.5)),
         Waypoint(cup + jitter(0.002), grasp, slow(1.5), gripper_closed=True, wait_s=0.6),
@@ -114,8 +108,10 @@ class Demonstrator:
             log(w)
 
     def run(self, seed: int, start_noise_rad: float = 0.05, monitor: SubtaskMonitor | None = None,
-            stop_after: int | None = None) -> Recording:
-        """One demonstration; ``stop_after`` plays only the first waypoints of the script."""
+            stop_after: int | None = None, pour_shift: tuple[float, float] = (0.0, 0.0),
+            release_shift: tuple[float, float] = (0.0, 0.0)) -> Trajectory:
+        """One demonstration at the control rate; ``stop_after`` plays only the first waypoints;
+        the shifts move the pour and the release (see :func:`task_waypoints`)."""
         rng = np.random.default_rng(seed)
         w = self.world
         w.reset_scene()
@@ -129,11 +125,11 @@ class Demonstrator:
         self._move(w.home + rng.uniform(-start_noise_rad, start_noise_rad, 7), 0.5, rng, monitor, lambda _: None)
         monitor.reset()
         t0 = w.time
-        waypoints = task_waypoints(w, rng)[:stop_after]
+        waypoints = task_waypoints(w, rng, pour_shift, release_shift)[:stop_after]
         for wp, q_goal in zip(waypoints, self.plan(waypoints, w.targets.copy())):
             self._move(q_goal, wp.duration_s, rng, monitor, log)
             if wp.gripper_closed is not None:
                 w.set_gripper(wp.gripper_closed)
             self._move(q_goal, wp.wait_s, rng, monitor, log)
         events = {k: (None if v is None else v - t0) for k, v in monitor.done.items()}
-        return Recording(np.array(q), np.array(g), np.array(t) - t0, events)
+        return Trajectory(np.array(q), np.array(g), np.array(t) - t0, events)

@@ -13,6 +13,12 @@ import mujoco
 from app.sim.robot import panda_spec
 
 GEOM = mujoco.mjtGeom
+# Contact bits (MuJoCo: two geoms touch if contype of one & conaffinity of the other).
+# Robot, table, box, container and bin keep MuJoCo's default 1/1.
+WORLD_BIT = 1
+CONTENTS_BIT = 2  # the spheres, and the cup's inner walls they rest against
+CUP_SHELL_BIT = 4  # the cup's smooth outside: touches the world, never the contents
+COLLISION_ONLY_GROUP = 3  # geom group of shapes that collide but are not drawn
 
 
 @dataclass(frozen=True)
@@ -58,11 +64,21 @@ def _add_open_box(body: mujoco.MjsBody, half: float, height: float, wall: float,
 
 
 def _add_cup(spec: mujoco.MjSpec, cfg: SceneConfig) -> None:
-    """A free body of staves around a disc bottom; origin at the bottom centre."""
+    """A free body with two collision layers; origin at the bottom centre.
+
+    Outside, one smooth cylinder (the shell) meets the fingers, the box and the bin:
+    a polygon of staves has notches that a finger pad wedges into, so the cup
+    would not fall when the gripper opens. Inside, staves and a bottom hold the
+    contents; they touch only the contents. The shell is invisible, the staves
+    are what a person sees.
+    """
     x, y = cfg.box_pos
     cup = spec.worldbody.add_body(name="cup", pos=[x, y, cfg.cup_rest_z])
     cup.add_freejoint(name="cup_free")
     rgba = [0.92, 0.92, 0.95, 1]
+    cup.add_geom(name="cup_shell", type=GEOM.mjGEOM_CYLINDER, size=[cfg.cup_radius, cfg.cup_height / 2, 0],
+                 pos=[0, 0, cfg.cup_height / 2], mass=cfg.cup_mass * 0.5, friction=[1.2, 0.01, 0.001],
+                 contype=CUP_SHELL_BIT, conaffinity=WORLD_BIT, rgba=[1, 1, 1, 0], group=COLLISION_ONLY_GROUP)
     n = cfg.cup_staves
     r_mid = cfg.cup_radius - cfg.cup_wall / 2
     half_width = cfg.cup_radius * math.tan(math.pi / n) + 0.001  # staves overlap a little
@@ -71,10 +87,10 @@ def _add_cup(spec: mujoco.MjSpec, cfg: SceneConfig) -> None:
         cup.add_geom(name=f"cup_stave{i}", type=GEOM.mjGEOM_BOX, rgba=rgba,
                      size=[cfg.cup_wall / 2, half_width, cfg.cup_height / 2],
                      pos=[r_mid * math.cos(a), r_mid * math.sin(a), cfg.cup_height / 2],
-                     quat=[math.cos(a / 2), 0, 0, math.sin(a / 2)], mass=cfg.cup_mass * 0.8 / n,
-                     friction=[1.2, 0.01, 0.001])
-    cup.add_geom(name="cup_bottom", type=GEOM.mjGEOM_CYLINDER, rgba=rgba,
-                 size=[cfg.cup_radius, 0.003, 0], pos=[0, 0, 0.003], mass=cfg.cup_mass * 0.2)
+                     quat=[math.cos(a / 2), 0, 0, math.sin(a / 2)], mass=cfg.cup_mass * 0.4 / n,
+                     contype=0, conaffinity=CONTENTS_BIT)
+    cup.add_geom(name="cup_bottom", type=GEOM.mjGEOM_CYLINDER, rgba=rgba, contype=0, conaffinity=CONTENTS_BIT,
+                 size=[cfg.cup_radius, 0.003, 0], pos=[0, 0, 0.003], mass=cfg.cup_mass * 0.1)
 
 
 def _add_contents(spec: mujoco.MjSpec, cfg: SceneConfig) -> None:
@@ -91,6 +107,7 @@ def _add_contents(spec: mujoco.MjSpec, cfg: SceneConfig) -> None:
                                                              cfg.cup_rest_z + 0.007 + r + layer * 2.05 * r])
         body.add_freejoint(name=f"ball{i}_free")
         body.add_geom(name=f"ball{i}_geom", type=GEOM.mjGEOM_SPHERE, size=[r, 0, 0], mass=cfg.sphere_mass,
+                      contype=CONTENTS_BIT, conaffinity=CONTENTS_BIT | WORLD_BIT,
                       rgba=[0.95, 0.75, 0.1, 1], friction=[0.6, 0.005, 0.0005])
 
 

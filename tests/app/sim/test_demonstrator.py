@@ -16,14 +16,24 @@ def world() -> World:
     return World()
 
 
-def test_scripted_runs_grab_and_pour(world):
+def test_scripted_demonstrator_completes_the_task_over_10_seeds(world):
     demo = Demonstrator(world)
-    for seed in range(3):
-        rec = demo.run(seed)
-        assert rec.events["grab"] is not None and rec.events["pour"] is not None, (seed, rec.events)
-        assert rec.events["grab"] < rec.events["pour"]
+    runs = [demo.run(seed) for seed in range(10)]
+    complete = [r for r in runs if r.complete]
+    assert len(complete) >= 9, [r.events for r in runs]
+    for rec in complete:
+        assert rec.events["grab"] < rec.events["pour"] < rec.events["dispose"]
         assert rec.joint_positions.shape == (len(rec.time_s), 7)
         assert np.all(np.diff(rec.time_s) > 0)
+
+
+def test_detectors_ignore_a_scripted_near_miss(world):
+    # the same script, but the pour 20 cm past the container and the release 18 cm past the bin
+    rec = Demonstrator(world).run(0, pour_shift=(0.2, 0.0), release_shift=(0.18, 0.0))
+    assert rec.events["grab"] is not None
+    assert rec.events["pour"] is None and rec.events["dispose"] is None, rec.events
+    cup, _ = world.body_pose("cup")
+    assert cup[2] < 0.05  # it was released: on the table beside the bin
 
 
 def test_participant_reset_keeps_a_held_cup(world):
