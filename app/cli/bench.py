@@ -1,4 +1,4 @@
-"""``teleop-study bench {train,deploy}``: benchmarks with their references, side by side."""
+"""``teleop-study bench {train,deploy,sim}``: benchmarks with their references, side by side."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ from app.cli.common import add_json_option, write_json
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("bench", help="benchmarks (training speed, deployment latency)")
+    p = sub.add_parser("bench", help="benchmarks (training speed, deployment latency, live loop)")
     bsub = p.add_subparsers(dest="bench", required=True, metavar="BENCH")
     t = bsub.add_parser("train", help="batched trainer vs the plain PyTorch loop; 500-epoch study maps")
     t.add_argument("--epochs", type=int, default=6, help="epochs per speed measurement (default 6)")
@@ -18,6 +18,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     d = bsub.add_parser("deploy", help="latency of one (x, a) through each deployed variant")
     add_json_option(d)
     d.set_defaults(run=run_deploy)
+    s = bsub.add_parser("sim", help="physics, control step, viser frame and client frame rate of the live loop")
+    s.add_argument("--seconds", type=float, default=5.0, help="seconds of streaming to the client (default 5)")
+    add_json_option(s)
+    s.set_defaults(run=run_sim)
 
 
 def run_train(args: argparse.Namespace) -> int:
@@ -31,4 +35,11 @@ def run_deploy(args: argparse.Namespace) -> int:
     from bench.deploy import run
 
     write_json(args.json, run())
+    return 0
+
+
+def run_sim(args: argparse.Namespace) -> int:
+    from bench.sim import run
+
+    write_json(args.json, run(stream_seconds=args.seconds))
     return 0

@@ -1,0 +1,120 @@
+"""Body poses of a MuJoCo world streamed to a viser server.
+
+:class:`SceneStream` adds the merged body meshes once, as one frame node per body
+(``/world/<body name>``) holding one mesh per colour, and :meth:`SceneStream.push`
+sends a frame: the poses of the bodies that moved since the last push, all inside
+one ``server.atomic()`` block, then ``server.flush()`` after the block (flushing
+inside it dropped delivery to 11-28 fps, DESIGN.md section 3). Static bodies get
+their pose once. Node names come from the model's bodies only: nothing about the
+controller or action map in use reaches the page (the study is single-blind).
+"""
+
+from __future__ import annotations
+
+from typing import Protocol
+
+import mujoco
+import numpy as np
+import viser
+
+from app.sim.viewer.meshes import VISUAL_GROUPS, BodyMesh, body_meshes, visual_bounds
+
+ROOT = "/world"
+POSITION_TOL = 1e-4  # m: a body that moved less is not sent again (a pixel is about 2 mm)
+QUAT_TOL = 1e-4  # per quaternion component (about 2e-4 rad)
+
+
+class PoseSource(Protocol):
+    """What the viewer needs of a world: its compiled model and live data (after mj_forward
+    or mj_step, so ``data.xpos`` (nbody, 3) [m] and ``data.xquat`` (nbody, 4) are current)."""
+
+    model: mujoco.MjModel
+    data: mujoco.MjData
+
+
+def rgb255(rgba: tuple[float, ...]) -> tuple[int, int, int]:
+    return tuple(int(round(255 * min(max(c, 0.0), 1.0))) for c in rgba[:3])  # type: ignore[return-value]
+
+
+class SceneStream:
+    """The world's visual geometry on a viser server, and its per-frame pose updates.
+
+    ``server``: a running :class:`viser.ViserServer`; ``source``: anything with ``model``
+    and ``data`` (:class:`PoseSource`), read on every :meth:`push` from the caller's thread.
+    """
+
+    def __init__(self, server: viser.ViserServer, source: PoseSource, *, root: str = ROOT,
+                 groups: tuple[int, ...] = VISUAL_GROUPS, set_camera: bool = True) -> None:
+        self.server, self.source, self.root = server, source, root
+        self.bodies: list[BodyMesh] = body_meshes(source.model, groups)
+        d = source.data
+        self.handles: dict[int, viser.FrameHandle] = {}
+        with server.atomic():
+            for body in self.bodies:
+                self.handles[body.body_id] = self._add_body(body, d.xpos[body.body_id], d.xquat[body.body_id])
+        server.flush()
+        moving = [b.body_id for b in self.bodies if not b.static]
+        self.moving_ids = np.array(moving, dtype=np.int64)  # (M,) body ids sent by push()
+        self._moving_handles = [self.handles[b] for b in moving]
+        self._sent_pos = d.xpos[self.moving_ids].copy()  # (M, 3) last poses sent
+        self._sent_quat = d.xquat[self.moving_ids].copy()  # (M, 4)
+        # bodies whose rotation cannot be seen (the spheres of the contents) never send it
+        self._shows_turn = np.array([not b.symmetric for b in self.bodies if not b.static], dtype=bool)
+        if set_camera:
+            frame_task(server, *visual_bounds(source.model, d, groups))
+
+    def node_name(self, body: BodyMesh) -> str:
+        return f"{self.root}/{body.name}"
+
+    @property
+    def node_names(self) -> list[str]:
+        """Every scene node this stream added (frames and their meshes)."""
+        return [self.node_name(b) for b in self.bodies] + [
+            f"{self.node_name(b)}/part{i}" for b in self.bodies for i in range(len(b.parts))]
+
+    def _add_body(self, body: BodyMesh, pos: np.ndarray, quat: np.ndarray) -> viser.FrameHandle:
+        scene = self.server.scene
+        name = self.node_name(body)
+        frame = scene.add_frame(name, show_axes=False, position=tuple(pos), wxyz=tuple(quat))
+        for i, part in enumerate(body.parts):
+            alpha = part.rgba[3]
+            scene.add_mesh_simple(f"{name}/part{i}", part.vertices, part.faces, color=rgb255(part.rgba),
+                                  opacity=None if alpha >= 1.0 else alpha)
+        return frame
+
+    def push(self) -> int:
+        """Send the poses that changed since the last push as one atomic frame; returns
+        how many bodies were updated (0: nothing sent, no flush)."""
+        d = self.source.data
+        pos, quat = d.xpos[self.moving_ids], d.xquat[self.moving_ids]
+        moved = np.abs(pos - self._sent_pos).max(axis=1) > POSITION_TOL
+        turned = (np.abs(quat - self._sent_quat).max(axis=1) > QUAT_TOL) & self._shows_turn
+        changed = np.flatnonzero(moved | turned)
+        if len(changed) == 0:
+            return 0
+        with self.server.atomic():
+            for i in changed:
+                handle = self._moving_handles[i]
+                if moved[i]:
+                    handle.position = pos[i]
+                if turned[i]:
+                    handle.wxyz = quat[i]
+        self.server.flush()  # after the atomic block, never inside it
+        self._sent_pos[moved] = pos[moved]
+        self._sent_quat[turned] = quat[turned]
+        return len(changed)
+
+
+def frame_task(server: viser.ViserServer, lower: np.ndarray, upper: np.ndarray,
+               direction: tuple[float, float, float] = (1.0, -0.6, 0.8), margin: float = 1.05) -> None:
+    """Initial camera of new clients: looking at the centre of the box ``lower``..``upper``
+    (3,) [m] from ``direction``, far enough that the box's bounding sphere fits the view."""
+    centre = (np.asarray(lower) + np.asarray(upper)) / 2
+    radius = float(np.linalg.norm(np.asarray(upper) - np.asarray(lower)) / 2)
+    cam = server.initial_camera
+    half_fov = cam.fov / 2  # vertical field of view [rad]
+    distance = margin * max(radius, 0.1) / np.tan(half_fov)
+    unit = np.asarray(direction, dtype=np.float64) / np.linalg.norm(direction)
+    cam.look_at = tuple(centre)
+    cam.position = tuple(centre + distance * unit)
+    cam.up = (0.0, 0.0, 1.0)
