@@ -45,6 +45,9 @@ class SceneConfig:
     table_half: tuple[float, float] = (0.75, 0.75)
     table_center_x: float = 0.40
     rim_height: float = 0.04
+    #: let resting bodies (contents in a cup standing still) sleep: MuJoCo skips them until
+    #: something touches their island, which doubles the physics rate of the resting scene
+    sleep: bool = True
 
     @property
     def cup_rest_z(self) -> float:
@@ -115,6 +118,8 @@ def build_spec(cfg: SceneConfig = SceneConfig()) -> mujoco.MjSpec:
     """The whole task as an MjSpec (compile with ``spec.compile()``)."""
     spec = panda_spec()
     spec.option.timestep = 1.0 / 480.0  # 8 physics substeps per 60 Hz control step
+    if cfg.sleep:
+        spec.option.enableflags |= mujoco.mjtEnableBit.mjENBL_SLEEP
     wb = spec.worldbody
     spec.visual.headlight.ambient = [0.35, 0.35, 0.35]
     wb.add_light(name="sun", pos=[0.4, 0.0, 2.0], dir=[0, 0, -1], diffuse=[0.6, 0.6, 0.6],
