@@ -1,0 +1,133 @@
+"""The server's settings, read once from the environment (:func:`load_settings`).
+
+| variable | default |
+|---|---|
+| ``DATABASE_URL`` (or ``TELEOP_STUDY_DATABASE_URL``) | ``sqlite:///teleop-study.db`` (working dir) |
+| ``TELEOP_STUDY_ADMIN_PASSWORD`` | required outside development |
+| ``TELEOP_STUDY_ADMIN_USERNAME`` | ``admin`` |
+| ``TELEOP_STUDY_HOST`` / ``TELEOP_STUDY_PORT`` | ``127.0.0.1`` / ``8000`` |
+| ``TELEOP_STUDY_DATA_DIR`` | ``teleop-study-data`` (exports) |
+| ``TELEOP_STUDY_ENV`` | ``production``; ``development`` allows a generated admin password |
+
+A missing or well-known admin password ("admin", "changeme"...) is refused
+outside development; in development one is generated and printed once.
+"""
+
+from __future__ import annotations
+
+import secrets
+import sys
+from pathlib import Path
+from typing import Any, Literal
+
+from pydantic import (
+    AliasChoices, Field, SecretStr, ValidationError, field_validator, model_validator,
+)
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+from app.db.engine import normalise_url
+from app.storage.errors import DatabaseURLError
+
+ENV_PREFIX = "TELEOP_STUDY_"
+
+#: passwords refused outside development (compared case-insensitively)
+KNOWN_DEFAULT_PASSWORDS = frozenset({
+    "admin", "administrator", "password", "passwort", "changeme", "change-me", "changethis",
+    "secret", "default", "letmein", "qwerty", "root", "test", "teleop", "teleop-study",
+    "12345678", "123456789", "password1", "admin123",
+})
+MIN_PASSWORD_LENGTH = 8
+
+
+class ConfigError(ValueError):
+    """A setting that is missing or has a bad value; the message names the variable."""
+
+
+class Settings(BaseSettings):
+    """Every setting of the server; construct with :func:`load_settings` for readable errors."""
+
+    model_config = SettingsConfigDict(env_prefix=ENV_PREFIX, extra="ignore",
+                                      populate_by_name=True)
+
+    env: Literal["development", "production"] = "production"
+    database_url: str = Field(
+        "sqlite:///teleop-study.db", repr=False,
+        validation_alias=AliasChoices("DATABASE_URL", f"{ENV_PREFIX}DATABASE_URL"))
+    admin_username: str = Field("admin", min_length=1, max_length=100)
+    admin_password: SecretStr | None = None
+    host: str = "127.0.0.1"
+    port: int = Field(8000, ge=1, le=65535)
+    data_dir: Path = Path("teleop-study-data")
+
+    @property
+    def is_development(self) -> bool:
+        return self.env == "development"
+
+    @field_validator("database_url")
+    @classmethod
+    def _supported_database(cls, value: str) -> str:
+        try:
+            normalise_url(value)
+        except DatabaseURLError as exc:
+            raise ValueError(str(exc)) from None
+        return value
+
+    @model_validator(mode="after")
+    def _no_default_secret(self) -> Settings:
+        problem = _password_problem(self.admin_password)
+        if problem is None:
+            return self
+        if not self.is_development:
+            raise ValueError(
+                f"{ENV_PREFIX}ADMIN_PASSWORD {problem}; set a password of at least "
+                f"{MIN_PASSWORD_LENGTH} characters that is not a well-known default (or "
+                f"{ENV_PREFIX}ENV=development to have one generated)")
+        if self.admin_password is None:
+            generated = secrets.token_urlsafe(12)
+            self.admin_password = SecretStr(generated)
+            print(f"teleop-study (development): generated admin password for "
+                  f"{self.admin_username!r}: {generated}  (shown once; set "
+                  f"{ENV_PREFIX}ADMIN_PASSWORD to choose one)", file=sys.stderr)
+        return self
+
+
+def _password_problem(password: SecretStr | None) -> str | None:
+    if password is None or not password.get_secret_value().strip():
+        return "is not set"
+    value = password.get_secret_value()
+    if value.strip().lower() in KNOWN_DEFAULT_PASSWORDS:
+        return "is a well-known default password"
+    if len(value) < MIN_PASSWORD_LENGTH:
+        return f"is shorter than {MIN_PASSWORD_LENGTH} characters"
+    return None
+
+
+def env_name(field: str) -> str:
+    """The environment variable of a setting (``database_url`` -> ``DATABASE_URL``)."""
+    name = field.upper()
+    if name == "DATABASE_URL" or name.startswith(ENV_PREFIX):
+        return name  # errors of values read through an alias carry the alias
+    return f"{ENV_PREFIX}{name}"
+
+
+def load_settings(**overrides: Any) -> Settings:
+    """The settings from the environment (``overrides`` win), or :class:`ConfigError`.
+
+    The error lists each bad variable with what is wrong, e.g.
+    ``TELEOP_STUDY_PORT: Input should be a valid integer (got 'http')``.
+    """
+    try:
+        return Settings(**overrides)
+    except ValidationError as exc:
+        lines = []
+        for error in exc.errors(include_url=False):
+            where = ".".join(str(part) for part in error["loc"])
+            message = error["msg"].removeprefix("Value error, ")
+            if where:
+                got = error.get("input")
+                secret = "password" in where.lower() or where.lower().endswith("database_url")
+                shown = "" if secret else f" (got {got!r})"
+                lines.append(f"{env_name(where)}: {message}{shown}")
+            else:
+                lines.append(message)
+        raise ConfigError("bad settings:\n  " + "\n  ".join(lines)) from None

@@ -1,0 +1,77 @@
+"""The time series of every trial: one row per control step (60 Hz), real columns.
+
+Why one row per sample rather than columnar chunks: a study is small for a
+database (15 participants x 16 trials x ~10k samples = a few million rows),
+chunked ``INSERT``s of plain rows are fast on both backends (executemany on
+SQLite, multi-row VALUES on psycopg), the export streams rows in order straight
+from the primary key, and every column can be queried in SQL without decoding
+blobs. The key is (trial_id, seq): ``seq`` numbers the samples of a trial
+0, 1, 2... which makes a retried chunk idempotent (``ON CONFLICT DO NOTHING``).
+
+Units: t [s] since the trial started; stick in [-1, 1]; joint positions q [rad];
+commanded joint velocities qd_cmd [rad/s]; positions [m] and unit quaternions
+(w, x, y, z) in the world frame; buttons and flags are bit masks.
+"""
+
+from __future__ import annotations
+
+from sqlalchemy import Double, ForeignKey, Index
+from sqlalchemy.orm import Mapped, mapped_column
+
+from app.db.base import Base
+
+#: the value columns of a sample, in the order of a sample row (after trial_id and seq)
+SAMPLE_VALUE_COLUMNS: tuple[str, ...] = (
+    "t", "stick_x", "stick_y", "buttons",
+    *(f"q{i}" for i in range(1, 8)),
+    *(f"qd_cmd{i}" for i in range(1, 8)),
+    "ee_x", "ee_y", "ee_z", "ee_qw", "ee_qx", "ee_qy", "ee_qz",
+    "cup_x", "cup_y", "cup_z", "cup_qw", "cup_qx", "cup_qy", "cup_qz",
+    "flags",
+)
+#: the columns that hold integers (bit masks); every other value column is a float
+SAMPLE_INT_COLUMNS = frozenset({"buttons", "flags"})
+
+
+class TrialSample(Base):
+    """One sample of a trial's time series (see the module docstring for units)."""
+
+    __tablename__ = "samples"
+    __table_args__ = (Index(None, "trial_id", "t"),)
+
+    trial_id: Mapped[int] = mapped_column(
+        ForeignKey("trials.id", ondelete="CASCADE"), primary_key=True, autoincrement=False)
+    seq: Mapped[int] = mapped_column(primary_key=True, autoincrement=False)
+    t: Mapped[float] = mapped_column(Double)
+    stick_x: Mapped[float] = mapped_column(Double)
+    stick_y: Mapped[float] = mapped_column(Double)
+    buttons: Mapped[int]
+    q1: Mapped[float] = mapped_column(Double)
+    q2: Mapped[float] = mapped_column(Double)
+    q3: Mapped[float] = mapped_column(Double)
+    q4: Mapped[float] = mapped_column(Double)
+    q5: Mapped[float] = mapped_column(Double)
+    q6: Mapped[float] = mapped_column(Double)
+    q7: Mapped[float] = mapped_column(Double)
+    qd_cmd1: Mapped[float] = mapped_column(Double)
+    qd_cmd2: Mapped[float] = mapped_column(Double)
+    qd_cmd3: Mapped[float] = mapped_column(Double)
+    qd_cmd4: Mapped[float] = mapped_column(Double)
+    qd_cmd5: Mapped[float] = mapped_column(Double)
+    qd_cmd6: Mapped[float] = mapped_column(Double)
+    qd_cmd7: Mapped[float] = mapped_column(Double)
+    ee_x: Mapped[float] = mapped_column(Double)
+    ee_y: Mapped[float] = mapped_column(Double)
+    ee_z: Mapped[float] = mapped_column(Double)
+    ee_qw: Mapped[float] = mapped_column(Double)
+    ee_qx: Mapped[float] = mapped_column(Double)
+    ee_qy: Mapped[float] = mapped_column(Double)
+    ee_qz: Mapped[float] = mapped_column(Double)
+    cup_x: Mapped[float] = mapped_column(Double)
+    cup_y: Mapped[float] = mapped_column(Double)
+    cup_z: Mapped[float] = mapped_column(Double)
+    cup_qw: Mapped[float] = mapped_column(Double)
+    cup_qx: Mapped[float] = mapped_column(Double)
+    cup_qy: Mapped[float] = mapped_column(Double)
+    cup_qz: Mapped[float] = mapped_column(Double)
+    flags: Mapped[int] = mapped_column(default=0)

@@ -1,0 +1,99 @@
+"""Settings from the environment: defaults, the admin password rule, readable errors."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+from app.config import ConfigError, Settings, load_settings
+
+GOOD = "a long and unusual secret"
+
+
+@pytest.fixture(autouse=True)
+def clean_environment(monkeypatch):
+    for name in list(os.environ):
+        if name.startswith("TELEOP_STUDY_") or name == "DATABASE_URL":
+            monkeypatch.delenv(name)
+
+
+def test_defaults(monkeypatch):
+    monkeypatch.setenv("TELEOP_STUDY_ADMIN_PASSWORD", GOOD)
+    settings = load_settings()
+    assert settings.database_url == "sqlite:///teleop-study.db"
+    assert (settings.host, settings.port) == ("127.0.0.1", 8000)
+    assert settings.data_dir == Path("teleop-study-data")
+    assert settings.admin_username == "admin" and settings.env == "production"
+    assert settings.admin_password.get_secret_value() == GOOD
+
+
+def test_an_unset_password_is_refused_outside_development():
+    with pytest.raises(ConfigError, match="TELEOP_STUDY_ADMIN_PASSWORD is not set"):
+        load_settings()
+
+
+@pytest.mark.parametrize("password", ["admin", "password", "changeme", "ChangeMe", " secret ",
+                                      "changethis"])
+def test_known_default_passwords_are_refused(monkeypatch, password):
+    monkeypatch.setenv("TELEOP_STUDY_ADMIN_PASSWORD", password)
+    with pytest.raises(ConfigError, match="is a well-known default password") as caught:
+        load_settings()
+    assert "TELEOP_STUDY_ENV=development" in str(caught.value)
+
+
+def test_short_passwords_are_refused():
+    with pytest.raises(ConfigError, match="shorter than 8 characters"):
+        load_settings(admin_password="x7!k")
+
+
+def test_development_generates_a_password_and_prints_it_once(monkeypatch, capsys):
+    monkeypatch.setenv("TELEOP_STUDY_ENV", "development")
+    settings = load_settings()
+    generated = settings.admin_password.get_secret_value()
+    assert len(generated) >= 16
+    err = capsys.readouterr().err
+    assert err.count(generated) == 1 and "shown once" in err
+    assert generated not in repr(settings)
+
+
+def test_development_accepts_a_weak_password(monkeypatch):
+    monkeypatch.setenv("TELEOP_STUDY_ENV", "development")
+    monkeypatch.setenv("TELEOP_STUDY_ADMIN_PASSWORD", "admin")
+    assert load_settings().admin_password.get_secret_value() == "admin"
+
+
+@pytest.mark.parametrize("variable", ["DATABASE_URL", "TELEOP_STUDY_DATABASE_URL"])
+def test_the_database_url_comes_from_the_environment(monkeypatch, variable):
+    monkeypatch.setenv(variable, "postgresql://study:pw-123@db:5432/teleop")
+    settings = load_settings(admin_password=GOOD)
+    assert settings.database_url == "postgresql://study:pw-123@db:5432/teleop"
+    assert "pw-123" not in repr(settings)
+
+
+def test_an_unsupported_database_is_named_without_its_password(monkeypatch):
+    monkeypatch.setenv("DATABASE_URL", "mysql://u:pw-123@db/teleop")
+    with pytest.raises(ConfigError, match="DATABASE_URL: database URL .* uses 'mysql'") as caught:
+        load_settings(admin_password=GOOD)
+    assert "pw-123" not in str(caught.value)
+
+
+@pytest.mark.parametrize(("variable", "value", "message"), [
+    ("TELEOP_STUDY_PORT", "http", "TELEOP_STUDY_PORT: Input should be a valid integer"),
+    ("TELEOP_STUDY_PORT", "70000", "TELEOP_STUDY_PORT: Input should be less than or equal"),
+    ("TELEOP_STUDY_ENV", "staging", "TELEOP_STUDY_ENV: Input should be 'development' or"),
+])
+def test_bad_values_name_their_variable(monkeypatch, variable, value, message):
+    monkeypatch.setenv(variable, value)
+    with pytest.raises(ConfigError, match=message) as caught:
+        load_settings(admin_password=GOOD)
+    assert repr(value) in str(caught.value)
+
+
+def test_host_port_and_data_dir_are_read(monkeypatch, tmp_path):
+    monkeypatch.setenv("TELEOP_STUDY_HOST", "0.0.0.0")
+    monkeypatch.setenv("TELEOP_STUDY_PORT", "9100")
+    monkeypatch.setenv("TELEOP_STUDY_DATA_DIR", str(tmp_path))
+    settings = Settings(admin_password=GOOD)
+    assert (settings.host, settings.port, settings.data_dir) == ("0.0.0.0", 9100, tmp_path)
