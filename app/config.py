@@ -7,16 +7,17 @@
 | ``TELEOP_STUDY_ADMIN_USERNAME`` | ``admin`` |
 | ``TELEOP_STUDY_HOST`` / ``TELEOP_STUDY_PORT`` | ``127.0.0.1`` / ``8000`` |
 | ``TELEOP_STUDY_DATA_DIR`` | ``teleop-study-data`` (exports) |
-| ``TELEOP_STUDY_ENV`` | ``production``; ``development`` allows a generated admin password |
+| ``TELEOP_STUDY_ENV`` | ``production``; ``development`` also accepts a weak admin password |
+| ``TELEOP_STUDY_MAP_ROOT`` | the project folder: a condition's ``map: maps/noah`` is relative to it |
+| ``TELEOP_STUDY_PROTOCOL`` | ``default``: the protocol of the study made at the first start |
 
-A missing or well-known admin password ("admin", "changeme"...) is refused
-outside development; in development one is generated and printed once.
+A well-known or short admin password ("admin", "changeme"...) is refused outside
+development. Left unset, one is generated at the first start, printed once, and
+only its hash is kept; later starts keep the stored account.
 """
 
 from __future__ import annotations
 
-import secrets
-import sys
 from pathlib import Path
 from typing import Any, Literal
 
@@ -29,6 +30,8 @@ from app.db.engine import normalise_url
 from app.storage.errors import DatabaseURLError
 
 ENV_PREFIX = "TELEOP_STUDY_"
+#: the folder holding ``app/`` and ``maps/`` (the checkout, for an editable install)
+PROJECT_ROOT = Path(__file__).resolve().parents[1]
 
 #: passwords refused outside development (compared case-insensitively)
 KNOWN_DEFAULT_PASSWORDS = frozenset({
@@ -58,6 +61,8 @@ class Settings(BaseSettings):
     host: str = "127.0.0.1"
     port: int = Field(8000, ge=1, le=65535)
     data_dir: Path = Path("teleop-study-data")
+    map_root: Path = PROJECT_ROOT
+    protocol: str = Field("default", min_length=1)  # a bundled protocol name or a YAML file
 
     @property
     def is_development(self) -> bool:
@@ -74,26 +79,23 @@ class Settings(BaseSettings):
 
     @model_validator(mode="after")
     def _no_default_secret(self) -> Settings:
-        problem = _password_problem(self.admin_password)
-        if problem is None:
+        """Refuse a weak password outside development. An unset one is fine: at the first
+        start the server generates one, prints it once and keeps only its hash
+        (:func:`app.startup.ensure_admin_account`)."""
+        if self.admin_password is None or self.is_development:
             return self
-        if not self.is_development:
+        problem = _password_problem(self.admin_password)
+        if problem is not None:
             raise ValueError(
                 f"{ENV_PREFIX}ADMIN_PASSWORD {problem}; set a password of at least "
-                f"{MIN_PASSWORD_LENGTH} characters that is not a well-known default (or "
-                f"{ENV_PREFIX}ENV=development to have one generated)")
-        if self.admin_password is None:
-            generated = secrets.token_urlsafe(12)
-            self.admin_password = SecretStr(generated)
-            print(f"teleop-study (development): generated admin password for "
-                  f"{self.admin_username!r}: {generated}  (shown once; set "
-                  f"{ENV_PREFIX}ADMIN_PASSWORD to choose one)", file=sys.stderr)
+                f"{MIN_PASSWORD_LENGTH} characters that is not a well-known default, or leave it "
+                "unset to have one generated at the first start")
         return self
 
 
-def _password_problem(password: SecretStr | None) -> str | None:
-    if password is None or not password.get_secret_value().strip():
-        return "is not set"
+def _password_problem(password: SecretStr) -> str | None:
+    if not password.get_secret_value().strip():
+        return "is empty"
     value = password.get_secret_value()
     if value.strip().lower() in KNOWN_DEFAULT_PASSWORDS:
         return "is a well-known default password"

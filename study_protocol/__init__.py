@@ -31,6 +31,7 @@ from study_protocol.instruments import (
     validate_response,
 )
 from study_protocol.loading import bundled_protocols, load_protocol, parse_protocol, protocol_from_dict
+from study_protocol.outcomes import OUTCOMES, classify_outcome
 from study_protocol.plan import SessionPlan, Step, build_plan
 from study_protocol.schema import Condition, Protocol, TrialSpec
 from study_protocol.session import (
@@ -61,12 +62,12 @@ from study_protocol.tlx import (
 )
 
 __all__ = [
-    "ACTIONS", "INSTRUMENTS", "LIKERT", "NASA_TLX", "TLX_PAIRS", "TLX_PAIR_IDS",
+    "ACTIONS", "INSTRUMENTS", "LIKERT", "NASA_TLX", "OUTCOMES", "TLX_PAIRS", "TLX_PAIR_IDS",
     "Assignment", "AssignmentError", "Condition", "Event", "Instrument", "Issue", "Item",
     "Protocol", "ProtocolError", "ProtocolFileError", "ResponseError", "SessionPlan",
     "SessionState", "Step", "TransitionError", "TrialSpec",
     "allowed_actions", "apply", "apply_event", "assign", "build_plan", "bundled_protocols",
-    "check_assignment", "consent", "describe", "finish", "finish_trial", "get_instrument",
+    "check_assignment", "classify_outcome", "consent", "describe", "finish", "finish_trial", "get_instrument",
     "interrupt_trial", "known_instruments", "latin_square_orders", "load_protocol",
     "pair_id", "parse_protocol", "protocol_from_dict", "replay", "start_session",
     "start_trial", "submit_questionnaire", "tlx_raw_score", "tlx_weighted_score",

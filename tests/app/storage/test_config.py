@@ -29,9 +29,8 @@ def test_defaults(monkeypatch):
     assert settings.admin_password.get_secret_value() == GOOD
 
 
-def test_an_unset_password_is_refused_outside_development():
-    with pytest.raises(ConfigError, match="TELEOP_STUDY_ADMIN_PASSWORD is not set"):
-        load_settings()
+def test_an_unset_password_is_left_for_the_first_start_to_generate():
+    assert load_settings().admin_password is None
 
 
 @pytest.mark.parametrize("password", ["admin", "password", "changeme", "ChangeMe", " secret ",
@@ -40,22 +39,12 @@ def test_known_default_passwords_are_refused(monkeypatch, password):
     monkeypatch.setenv("TELEOP_STUDY_ADMIN_PASSWORD", password)
     with pytest.raises(ConfigError, match="is a well-known default password") as caught:
         load_settings()
-    assert "TELEOP_STUDY_ENV=development" in str(caught.value)
+    assert "leave it unset to have one generated" in str(caught.value)
 
 
 def test_short_passwords_are_refused():
     with pytest.raises(ConfigError, match="shorter than 8 characters"):
         load_settings(admin_password="x7!k")
-
-
-def test_development_generates_a_password_and_prints_it_once(monkeypatch, capsys):
-    monkeypatch.setenv("TELEOP_STUDY_ENV", "development")
-    settings = load_settings()
-    generated = settings.admin_password.get_secret_value()
-    assert len(generated) >= 16
-    err = capsys.readouterr().err
-    assert err.count(generated) == 1 and "shown once" in err
-    assert generated not in repr(settings)
 
 
 def test_development_accepts_a_weak_password(monkeypatch):
