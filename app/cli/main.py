@@ -5,9 +5,9 @@ from __future__ import annotations
 import argparse
 import sys
 
-from app.cli import audit, bench, demos, evaluate, sim, train
+from app.cli import audit, bench, demos, evaluate, serve, sim, train
 
-COMMANDS = (demos, train, evaluate, audit, bench, sim)
+COMMANDS = (serve, demos, train, evaluate, audit, bench, sim)
 
 
 def build_parser() -> argparse.ArgumentParser:

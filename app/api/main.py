@@ -1,0 +1,14 @@
+"""All routes of the API, gathered."""
+
+from __future__ import annotations
+
+from fastapi import APIRouter
+
+from app.api.routes import auth, live, participant, session_ws, studies
+
+
+def api_router() -> APIRouter:
+    router = APIRouter()
+    for module in (auth, studies, live, participant, session_ws):
+        router.include_router(module.router)
+    return router

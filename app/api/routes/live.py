@@ -1,0 +1,46 @@
+"""The experimenter's view of live sessions: status, and pause, resume or abort a trial."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from fastapi import APIRouter
+
+from app import storage
+from app.api.deps import CtxDep, CurrentAdmin, SessionDep
+from app.api.routes.studies import trial_out
+from app.api.schemas import OverrideIn, TrialOut
+
+router = APIRouter(prefix="/api/admin", tags=["admin: live"])
+
+
+@router.get("/live")
+def live_sessions(ctx: CtxDep, db: SessionDep, _: CurrentAdmin) -> dict:
+    """Every live session: participant, step, time left, subtasks, loop health; and the sample writer."""
+    out = []
+    for study in storage.list_studies(db):
+        for p in storage.list_participants(db, study_id=study.id):
+            status = ctx.live.status_of(p.id)
+            if status is None:
+                continue
+            where = ctx.flow.where(db, p)
+            step = where.step
+            out.append({"participant_id": p.id, "code": p.code, "study_id": study.id, "step": where.state.step,
+                        "condition_id": None if step is None else step.condition_id,
+                        "attempt": where.state.attempt, **status})
+    return {"sessions": out, "sample_writer": ctx.live.writer_status()}
+
+
+@router.post("/participants/{participant_id}/trial/{command}", status_code=204)
+def control_trial(participant_id: int, command: Literal["pause", "resume", "abort"], ctx: CtxDep,
+                  db: SessionDep, _: CurrentAdmin) -> None:
+    """Pause, resume or abort the participant's running trial (an aborted trial is offered again)."""
+    storage.get_participant(db, participant_id=participant_id)
+    ctx.live.control(participant_id, command)
+
+
+@router.post("/trials/{trial_id}/override", response_model=TrialOut)
+def override(trial_id: int, body: OverrideIn, db: SessionDep, admin: CurrentAdmin) -> TrialOut:
+    """Correct a trial's outcome; the automatic one is kept beside it, with who, when and why."""
+    return trial_out(storage.override_outcome(db, trial_id=trial_id, outcome=body.outcome, by=admin.username,
+                                              note=body.note))

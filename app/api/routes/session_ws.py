@@ -1,0 +1,68 @@
+"""The participant's WebSocket: stick input in, status out (DESIGN.md section 3).
+
+Frames from the browser go to the session's input channel, which validates
+them (a bad frame gets an ``error`` reply and never moves the robot); the
+server sends ``status`` about ten times a second: time left, subtasks done, the
+mode under mode switching, the measured latency. When the socket closes the
+robot stops (the channel releases the stick).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import json
+import logging
+
+from fastapi import APIRouter, WebSocket, WebSocketDisconnect
+
+from app import storage
+from app.live.errors import LiveError
+
+log = logging.getLogger(__name__)
+router = APIRouter()
+
+STATUS_PERIOD_S = 0.1
+
+
+@router.websocket("/ws/session/{token}")
+async def session_socket(websocket: WebSocket, token: str) -> None:
+    ctx = websocket.app.state.ctx
+    try:
+        with ctx.db.session() as s:
+            participant = storage.participant_by_token(s, token=token)
+            pid = participant.id
+            active = ctx.flow.where(s, participant).state.status == "active"
+    except storage.StorageError:
+        await websocket.close(code=4404, reason="this study link is not valid")
+        return
+    if not active:
+        await websocket.close(code=4409, reason="this session is over")
+        return
+    await websocket.accept()
+    runtime = await asyncio.to_thread(ctx.live.runtime, pid)
+    channel = runtime.open_input()
+
+    async def send_status() -> None:
+        while True:
+            await websocket.send_text(json.dumps(runtime.status_message()))
+            await asyncio.sleep(STATUS_PERIOD_S)
+
+    sender = asyncio.create_task(send_status())
+    try:
+        while True:
+            message = await websocket.receive()
+            if message["type"] == "websocket.disconnect":
+                break
+            raw = message.get("text")
+            if raw is None:
+                raw = message.get("bytes") or b""
+            for r in channel.receive(raw):  # validates (size, JSON, ranges) and refuses bad frames
+                await websocket.send_text(json.dumps(r))
+    except (WebSocketDisconnect, LiveError, RuntimeError):
+        pass
+    finally:
+        channel.close()
+        sender.cancel()
+        with contextlib.suppress(asyncio.CancelledError, Exception):
+            await sender

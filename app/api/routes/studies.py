@@ -1,0 +1,100 @@
+"""Studies and their participants, for the experimenter."""
+
+from __future__ import annotations
+
+from fastapi import APIRouter, Request
+
+from app import storage
+from app.api.deps import CtxDep, CurrentAdmin, SessionDep
+from app.api.schemas import EnrolIn, EnrolOut, ParticipantOut, StudyIn, StudyOut, TrialOut, WithdrawIn
+from app.db.models import Participant, Study
+from app.startup import condition_plan, protocol_text
+from study_protocol import parse_protocol
+
+router = APIRouter(prefix="/api/admin", tags=["admin: studies"])
+
+
+def study_out(ctx, db, study: Study) -> StudyOut:
+    protocol = ctx.flow.protocols.get(db, study.id)
+    return StudyOut(id=study.id, name=study.name, protocol_name=study.protocol_name,
+                    created_at=study.created_at, participants=len(study.participants),
+                    conditions=[{"id": c.id, "kind": c.kind, "label": c.label, "map": c.map,
+                                 "speed_gain": c.speed_gain} for c in protocol.conditions])
+
+
+def participant_out(ctx, db, p: Participant) -> ParticipantOut:
+    where = ctx.flow.where(db, p)
+    a = p.assignment
+    return ParticipantOut(id=p.id, code=p.code, status=p.status.value, enrolment_index=p.enrolment_index,
+                          condition_order=list(a.condition_order), assignment_method=a.method,
+                          latin_square_row=a.latin_square_row, step=where.state.step,
+                          session_status=where.state.status, live=ctx.live.status_of(p.id))
+
+
+@router.get("/studies", response_model=list[StudyOut])
+def list_studies(ctx: CtxDep, db: SessionDep, _: CurrentAdmin) -> list[StudyOut]:
+    return [study_out(ctx, db, s) for s in storage.list_studies(db)]
+
+
+@router.post("/studies", response_model=StudyOut, status_code=201)
+def create_study(body: StudyIn, ctx: CtxDep, db: SessionDep, _: CurrentAdmin) -> StudyOut:
+    """A new study from a bundled protocol (``protocol``) or a protocol file's text."""
+    if (body.protocol is None) == (body.protocol_yaml is None):
+        raise storage.InvalidValueError("give either protocol (a bundled name) or protocol_yaml")
+    name, text = (protocol_text(body.protocol) if body.protocol is not None
+                  else ("uploaded", body.protocol_yaml))
+    protocol = parse_protocol(text, f"protocol of study {body.name!r}")
+    ctx.conditions.check(protocol)  # every map loads, before anyone is enrolled
+    study = storage.create_study(db, name=body.name, protocol_name=name, protocol_yaml=text)
+    return study_out(ctx, db, study)
+
+
+@router.get("/studies/{study_id}/participants", response_model=list[ParticipantOut])
+def list_participants(study_id: int, ctx: CtxDep, db: SessionDep, _: CurrentAdmin) -> list[ParticipantOut]:
+    storage.get_study(db, study_id=study_id)
+    return [participant_out(ctx, db, p) for p in storage.list_participants(db, study_id=study_id)]
+
+
+@router.post("/studies/{study_id}/participants", response_model=EnrolOut, status_code=201)
+def enrol(study_id: int, body: EnrolIn, request: Request, ctx: CtxDep, db: SessionDep,
+          _: CurrentAdmin) -> EnrolOut:
+    """Enrol the next participant: the counterbalanced order is drawn by enrolment index."""
+    protocol = ctx.flow.protocols.get(db, study_id)
+    participant, token = storage.enrol_participant(
+        db, study_id=study_id, code=body.code, plan=lambda index: condition_plan(protocol, index))
+    link = str(request.base_url).rstrip("/") + f"/p/{token}"
+    return EnrolOut(id=participant.id, code=participant.code, link=link, token=token,
+                    condition_order=list(participant.assignment.condition_order))
+
+
+@router.get("/participants/{participant_id}", response_model=ParticipantOut)
+def get_participant(participant_id: int, ctx: CtxDep, db: SessionDep, _: CurrentAdmin) -> ParticipantOut:
+    return participant_out(ctx, db, storage.get_participant(db, participant_id=participant_id))
+
+
+@router.get("/participants/{participant_id}/trials", response_model=list[TrialOut])
+def participant_trials(participant_id: int, db: SessionDep, _: CurrentAdmin) -> list[TrialOut]:
+    storage.get_participant(db, participant_id=participant_id)
+    return [trial_out(t) for t in storage.list_trials(db, participant_id=participant_id)]
+
+
+@router.post("/participants/{participant_id}/withdraw", response_model=ParticipantOut)
+def withdraw(participant_id: int, body: WithdrawIn, ctx: CtxDep, db: SessionDep,
+             admin: CurrentAdmin) -> ParticipantOut:
+    """Withdraw a participant: a running trial stops and is kept as aborted; their data stay."""
+    p = storage.get_participant(db, participant_id=participant_id)
+    ctx.live.stop(p.id)
+    ctx.flow.withdraw(db, p, reason=body.reason or f"withdrawn by {admin.username}")
+    db.refresh(p)
+    return participant_out(ctx, db, p)
+
+
+def trial_out(t) -> TrialOut:
+    run = t.condition_run
+    enum = lambda v: None if v is None else v.value  # noqa: E731
+    return TrialOut(id=t.id, condition_id=run.condition_id, position=run.position, step_id=t.step_id,
+                    trial_index=t.trial_index, kind=t.kind.value, attempt=t.attempt, status=t.status.value,
+                    started_at=t.started_at, ended_at=t.ended_at, duration_s=t.duration_s, resets=t.resets,
+                    gripper_toggles=t.gripper_toggles, grab_s=t.grab_s, pour_s=t.pour_s,
+                    dispose_s=t.dispose_s, outcome=enum(t.outcome), override_outcome=enum(t.override_outcome),
+                    override_by=t.override_by, override_note=t.override_note)

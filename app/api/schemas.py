@@ -1,0 +1,138 @@
+"""Request and response bodies of the API (apart from the table models on purpose).
+
+Participant-facing schemas carry the condition's label only, never its id, map
+or variant: the study is single-blind.
+"""
+
+from __future__ import annotations
+
+from datetime import datetime
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+
+class Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+
+# --- admin --------------------------------------------------------------------------------
+class LoginIn(Strict):
+    username: str = Field(min_length=1, max_length=100)
+    password: str = Field(min_length=1, max_length=1000)
+
+
+class AdminOut(BaseModel):
+    username: str
+
+
+class StudyIn(Strict):
+    name: str = Field(min_length=1, max_length=200)
+    protocol: str | None = Field(None, description="a bundled protocol name: default or short")
+    protocol_yaml: str | None = Field(None, max_length=200_000, description="or the protocol file's text")
+
+
+class StudyOut(BaseModel):
+    id: int
+    name: str
+    protocol_name: str
+    created_at: datetime
+    participants: int
+    conditions: list[dict]
+
+
+class EnrolIn(Strict):
+    code: str | None = Field(None, min_length=1, max_length=32, pattern=r"^[A-Za-z0-9_-]+$")
+
+
+class EnrolOut(BaseModel):
+    id: int
+    code: str
+    link: str = Field(description="the participant's personal link (shown once: the token is stored hashed)")
+    token: str
+    condition_order: list[str]
+
+
+class ParticipantOut(BaseModel):
+    id: int
+    code: str
+    status: str
+    enrolment_index: int
+    condition_order: list[str]
+    assignment_method: str
+    latin_square_row: int | None
+    step: str | None
+    session_status: str
+    live: dict | None = None
+
+
+class TrialOut(BaseModel):
+    id: int
+    condition_id: str
+    position: int
+    step_id: str
+    trial_index: int
+    kind: str
+    attempt: int
+    status: str
+    started_at: datetime
+    ended_at: datetime | None
+    duration_s: float | None
+    resets: int
+    gripper_toggles: int
+    grab_s: float | None
+    pour_s: float | None
+    dispose_s: float | None
+    outcome: str | None
+    override_outcome: str | None
+    override_by: str | None
+    override_note: str | None
+
+
+class OverrideIn(Strict):
+    outcome: Literal["full", "no_pour", "partial", "none"]
+    note: str | None = Field(None, max_length=2000)
+
+
+class WithdrawIn(Strict):
+    reason: str | None = Field(None, max_length=2000)
+
+
+# --- participant --------------------------------------------------------------------------
+class StepOut(BaseModel):
+    """The step a participant is at, in the words they may see."""
+
+    id: str
+    kind: Literal["consent", "trial", "questionnaire", "final"]
+    label: str | None = Field(None, description="the condition's participant-facing label")
+    position: int | None = None
+    conditions: int = Field(description="how many conditions the session has")
+    trial_index: int | None = None
+    trials_in_condition: int | None = None
+    trial_kind: str | None = None
+    duration_s: float | None = None
+    instrument: str | None = None
+
+
+class StateOut(BaseModel):
+    status: Literal["active", "withdrawn", "complete"]
+    step: StepOut | None
+    attempt: int
+    running: bool
+    next: str = Field(description="what comes next, in plain words")
+    view: str | None = Field(None, description="path of the live 3-D view of this session")
+    live: dict | None = None
+
+
+class AnswersIn(Strict):
+    answers: dict[str, Any] = Field(max_length=64, description="item id -> value; checked by the instrument")
+
+
+class InstrumentOut(BaseModel):
+    id: str
+    title: str
+    instructions: str
+    minimum: int
+    maximum: int
+    step: int
+    items: list[dict]

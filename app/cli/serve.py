@@ -1,0 +1,39 @@
+"""``teleop-study serve``: the study server (SQLite file by default, the paper's protocol)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("serve", help="run the study server",
+                       description="Run the study server: participant links, live sessions in simulation, "
+                                   "the experimenter's API. Settings come from the environment "
+                                   "(DATABASE_URL, TELEOP_STUDY_ADMIN_PASSWORD, TELEOP_STUDY_HOST, "
+                                   "TELEOP_STUDY_PORT, TELEOP_STUDY_PROTOCOL...); options here win.")
+    p.add_argument("--host", help="address to listen on (default 127.0.0.1)")
+    p.add_argument("--port", type=int, help="port (default 8000)")
+    p.add_argument("--database-url", help="e.g. sqlite:///study.db or postgresql://user:pw@host/db")
+    p.add_argument("--protocol", help="protocol of the study made at the first start: default, short, or a file")
+    p.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    import uvicorn
+
+    from app.config import ConfigError, load_settings
+    from app.main import create_app
+
+    overrides = {k: v for k, v in {"host": args.host, "port": args.port, "database_url": args.database_url,
+                                   "protocol": args.protocol}.items() if v is not None}
+    try:
+        settings = load_settings(**overrides)
+    except ConfigError as exc:
+        print(f"teleop-study serve: {exc}", file=sys.stderr)
+        return 2
+    print(f"teleop-study: serving on http://{settings.host}:{settings.port}/ "
+          f"(API docs at /docs)", file=sys.stderr, flush=True)
+    uvicorn.run(create_app(settings), host=settings.host, port=settings.port, log_level="warning",
+                ws_per_message_deflate=False, ws_max_size=65536, timeout_graceful_shutdown=5)
+    return 0

@@ -1,0 +1,24 @@
+"""Everything a running server holds, built once at start and kept on ``app.state.ctx``."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+from app.config import Settings
+from app.db import Database
+from app.services.conditions import StudyConditions
+from app.services.flow import Flow
+
+if TYPE_CHECKING:
+    from app.services.live import LiveHub
+
+
+@dataclass
+class ServerContext:
+    settings: Settings
+    db: Database
+    flow: Flow
+    conditions: StudyConditions
+    live: "LiveHub"
+    study_id: int  # the study new participants join by default

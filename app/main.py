@@ -1,0 +1,70 @@
+"""Builds the FastAPI app (and nothing else): ``create_app(settings)``.
+
+At start it migrates the database, marks trials a stopped server left running as
+interrupted, makes sure there is an admin account and a study, checks that every
+map of the study loads, and starts the live hub; at shutdown it stops every live
+session and writes what is buffered.
+"""
+
+from __future__ import annotations
+
+from contextlib import asynccontextmanager
+
+from fastapi import FastAPI
+
+from app import __version__
+from app.api.errors import install_error_handlers
+from app.api.main import api_router
+from app.api.routes.viser_relay import viser_relay_router
+from app.config import Settings, load_settings
+from app.context import ServerContext
+from app.db import Database
+from app.db.migrate import upgrade
+from app.services.conditions import StudyConditions
+from app.services.flow import Flow
+from app.services.live import LiveHub
+from app.startup import ensure_admin_account, ensure_default_study, recover
+
+
+def build_context(settings: Settings) -> ServerContext:
+    """Everything the server holds, ready to serve."""
+    upgrade(settings.database_url)
+    db = Database(settings.database_url)
+    flow = Flow()
+    recover(db, flow)
+    ensure_admin_account(db, settings)
+    study_id = ensure_default_study(db, settings)
+    conditions = StudyConditions(settings.map_root)
+    with db.session() as s:
+        conditions.check(flow.protocols.get(s, study_id))
+    return ServerContext(settings=settings, db=db, flow=flow, conditions=conditions,
+                         live=LiveHub(db, flow, conditions), study_id=study_id)
+
+
+def create_app(settings: Settings | None = None) -> FastAPI:
+    settings = settings or load_settings()
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI):
+        ctx = build_context(settings)
+        app.state.ctx = ctx
+        try:
+            yield
+        finally:
+            ctx.live.close()
+            ctx.db.dispose()
+
+    app = FastAPI(title="teleop-study", version=__version__, lifespan=lifespan,
+                  description="Run user studies of data-driven teleoperation: the protocol, live "
+                              "sessions in simulation, and everything they record.")
+    install_error_handlers(app)
+    app.include_router(api_router())
+    app.include_router(viser_relay_router(lambda key: app.state.ctx.live.port_of_key(key)))
+
+    @app.get("/api/health", tags=["health"])
+    def health() -> dict:
+        ctx = app.state.ctx
+        return {"ok": True, "database": ctx.db.backend, "live_sessions": len(ctx.live.sessions),
+                "sample_writer": ctx.live.writer_status()["state"]}
+
+    return app

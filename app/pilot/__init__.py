@@ -1,0 +1,1 @@
+"""Synthetic participants: scripted clients that go through a study over HTTP and WebSocket."""

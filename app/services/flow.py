@@ -1,0 +1,193 @@
+"""A participant's way through the protocol, kept in the database.
+
+The protocol's rules (``study_protocol``) decide what may happen next; this
+module carries an allowed step out and records it: every transition is a
+``session`` event (action and step), so the state is rebuilt by replaying them
+(:func:`study_protocol.replay`) after a restart, and the trials, answers and
+condition runs are written through ``app.storage``. Each participant has a lock,
+so a double click, two tabs or the trial's end racing a request cannot apply
+two transitions at once.
+"""
+
+from __future__ import annotations
+
+import threading
+from dataclasses import dataclass
+from datetime import datetime, timezone
+
+from sqlalchemy.orm import Session
+
+from app import storage
+from app.db.models import Participant
+from study_protocol import (
+    Assignment, Protocol, SessionPlan, SessionState, Step, apply, build_plan, parse_protocol, replay,
+    validate_response,
+)
+
+SESSION_EVENT = "session"
+
+
+def utcnow() -> datetime:
+    return datetime.now(timezone.utc)
+
+
+@dataclass(frozen=True)
+class Where:
+    """A participant's plan and current state."""
+
+    plan: SessionPlan
+    state: SessionState
+
+    @property
+    def step(self) -> Step | None:
+        return None if self.state.step is None else self.plan.step(self.state.step)
+
+
+class ProtocolCache:
+    """Parsed protocols by study id (a study's protocol text never changes)."""
+
+    def __init__(self) -> None:
+        self._by_study: dict[int, Protocol] = {}
+        self._lock = threading.Lock()
+
+    def get(self, db: Session, study_id: int) -> Protocol:
+        with self._lock:
+            if study_id not in self._by_study:
+                study = storage.get_study(db, study_id=study_id)
+                self._by_study[study_id] = parse_protocol(study.protocol_yaml, f"study {study.name!r}")
+            return self._by_study[study_id]
+
+
+def plan_of(protocol: Protocol, participant: Participant) -> SessionPlan:
+    """The participant's session plan from the stored assignment."""
+    a = participant.assignment
+    assignment = Assignment(participant_index=participant.enrolment_index, order=tuple(a.condition_order),
+                            method=a.method, row=a.latin_square_row, seed=a.seed)
+    return build_plan(protocol, assignment)
+
+
+class ParticipantLocks:
+    """One re-entrant lock per participant id."""
+
+    def __init__(self) -> None:
+        self._locks: dict[int, threading.RLock] = {}
+        self._guard = threading.Lock()
+
+    def __call__(self, participant_id: int) -> threading.RLock:
+        with self._guard:
+            return self._locks.setdefault(participant_id, threading.RLock())
+
+
+class Flow:
+    """Transitions of participants' sessions; stateless apart from caches and locks."""
+
+    def __init__(self, protocols: ProtocolCache | None = None) -> None:
+        self.protocols = protocols or ProtocolCache()
+        self.lock = ParticipantLocks()
+
+    # --- reading --------------------------------------------------------------------------
+    def where(self, db: Session, participant: Participant) -> Where:
+        """The participant's plan and state, replayed from the stored session events."""
+        plan = plan_of(self.protocols.get(db, participant.study_id), participant)
+        events = storage.list_events(db, participant_id=participant.id, kind=SESSION_EVENT)
+        state = replay(plan, [e.payload for e in events])
+        return Where(plan, state)
+
+    def protocol(self, db: Session, participant: Participant) -> Protocol:
+        return self.protocols.get(db, participant.study_id)
+
+    # --- transitions ----------------------------------------------------------------------
+    def _record(self, db: Session, participant: Participant, where: Where, action: str,
+                step_id: str | None, trial_id: int | None = None) -> Where:
+        """Check the transition against the rules, then store it as a session event."""
+        state = apply(where.plan, where.state, action, step_id)
+        payload = {"action": action} if step_id is None else {"action": action, "step": step_id}
+        storage.add_event(db, participant_id=participant.id, kind=SESSION_EVENT, payload=payload,
+                          trial_id=trial_id)
+        return Where(where.plan, state)
+
+    def consent(self, db: Session, participant: Participant) -> Where:
+        with self.lock(participant.id):
+            where = self.where(db, participant)
+            out = self._record(db, participant, where, "consent", "consent")
+            storage.set_participant_status(db, participant_id=participant.id,
+                                           status=storage.ParticipantStatus.active)
+            return out
+
+    def start_trial(self, db: Session, participant: Participant, step_id: str) -> tuple[Where, int]:
+        """Start the current trial step; returns the new state and the stored trial's id."""
+        with self.lock(participant.id):
+            where = self.where(db, participant)
+            apply(where.plan, where.state, "start_trial", step_id)  # refuse before writing anything
+            step = where.plan.step(step_id)
+            run = storage.condition_run(db, participant_id=participant.id, condition_id=step.condition_id)
+            if run.started_at is None:
+                storage.start_condition(db, condition_run_id=run.id)
+            trial = storage.start_trial(db, condition_run_id=run.id, step_id=step_id,
+                                        trial_index=step.trial_index, kind=step.trial_kind)
+            return self._record(db, participant, where, "start_trial", step_id, trial.id), trial.id
+
+    def end_trial(self, db: Session, participant: Participant, trial_id: int, *, completed: bool,
+                  resets: int, gripper_toggles: int, subtasks: dict[str, float | None]) -> Where:
+        """Store a trial's end: ``completed`` moves on, otherwise (aborted) the trial repeats."""
+        from study_protocol import classify_outcome
+
+        with self.lock(participant.id):
+            where = self.where(db, participant)
+            trial = storage.get_trial(db, trial_id=trial_id)
+            if trial.status is not storage.TrialStatus.running:
+                return where  # already ended (a withdrawal aborts the running trial itself)
+            done = {k: subtasks.get(k) for k in ("grab", "pour", "dispose")}
+            outcome = classify_outcome(*(done[k] is not None for k in ("grab", "pour", "dispose")))
+            storage.finish_trial(db, trial_id=trial_id,
+                                 status="completed" if completed else "aborted",
+                                 resets=resets, gripper_toggles=gripper_toggles,
+                                 grab_s=done["grab"], pour_s=done["pour"], dispose_s=done["dispose"],
+                                 outcome=outcome)
+            if where.state.running and where.state.step == trial.step_id:
+                action = "finish_trial" if completed else "interrupt_trial"
+                return self._record(db, participant, where, action, trial.step_id, trial_id)
+            return where
+
+    def submit(self, db: Session, participant: Participant, step_id: str, answers: dict) -> Where:
+        """Validate and store the answers of the current questionnaire step."""
+        with self.lock(participant.id):
+            where = self.where(db, participant)
+            apply(where.plan, where.state, "submit_questionnaire", step_id)
+            step = where.plan.step(step_id)
+            checked = validate_response(step.instrument, answers)
+            storage.save_questionnaire(db, participant_id=participant.id, condition_id=step.condition_id,
+                                       instrument=step.instrument, answers=checked)
+            out = self._record(db, participant, where, "submit_questionnaire", step_id)
+            following = out.step
+            if following is None or following.condition_id != step.condition_id:
+                run = storage.condition_run(db, participant_id=participant.id, condition_id=step.condition_id)
+                storage.finish_condition(db, condition_run_id=run.id)
+            return out
+
+    def finish(self, db: Session, participant: Participant) -> Where:
+        with self.lock(participant.id):
+            where = self.where(db, participant)
+            out = self._record(db, participant, where, "finish", "final")
+            storage.set_participant_status(db, participant_id=participant.id,
+                                           status=storage.ParticipantStatus.completed)
+            return out
+
+    def withdraw(self, db: Session, participant: Participant, reason: str | None = None) -> Where:
+        with self.lock(participant.id):
+            where = self.where(db, participant)
+            out = self._record(db, participant, where, "withdraw", None)
+            storage.withdraw(db, participant_id=participant.id, reason=reason)
+            return out
+
+    def recover(self, db: Session) -> list[int]:
+        """At start: trials left running by a stopped server become interrupted, and their
+        sessions offer the same trial again as a new attempt. Returns the trial ids."""
+        trials = storage.mark_interrupted_trials(db)
+        for trial in trials:
+            participant = trial.condition_run.participant
+            with self.lock(participant.id):
+                where = self.where(db, participant)
+                if where.state.running and where.state.step == trial.step_id:
+                    self._record(db, participant, where, "interrupt_trial", trial.step_id, trial.id)
+        return [t.id for t in trials]

@@ -1,0 +1,193 @@
+"""The live side of the server: each participant's runtime, and what it reports, stored.
+
+The runtime's loop must never wait on the database, so everything it reports goes
+through a queue: samples into the storage layer's ``SampleWriter`` (flushed in the
+background at least once a second), events into a small writer thread, and the
+end of a trial into a single worker that records it through the flow. A
+participant's live session is named by a random key, which is what the viser
+relay path carries (``/viser/{key}/``); it says nothing about the condition.
+"""
+
+from __future__ import annotations
+
+import logging
+import queue
+import secrets
+import threading
+from concurrent.futures import ThreadPoolExecutor
+from datetime import datetime, timezone
+from typing import Any
+
+from sqlalchemy.orm import Session
+
+from app import storage
+from app.db import Database
+from app.db.models import Participant
+from app.live.registry import LiveSessions
+from app.live.runtime import SessionRuntime
+from app.live.sinks import SampleWriterSink
+from app.live.trial import TrialSummary
+from app.services.conditions import StudyConditions
+from app.services.flow import Flow, Where
+
+log = logging.getLogger(__name__)
+
+EVENT_FLUSH_S = 0.25
+
+
+class LiveHub:
+    """Runtimes by participant, with the writers that store what they report."""
+
+    def __init__(self, db: Database, flow: Flow, conditions: StudyConditions, max_sessions: int = 16) -> None:
+        self.db, self.flow, self.conditions = db, flow, conditions
+        self.samples = storage.SampleWriter(db)
+        self.sessions = LiveSessions(self._build, max_sessions=max_sessions)
+        self._keys: dict[int, str] = {}  # participant id -> live key
+        self._owner: dict[str, int] = {}  # live key -> participant id
+        self._trial: dict[int, int] = {}  # participant id -> running trial id
+        self._lock = threading.Lock()
+        self._events: queue.SimpleQueue[tuple[int, storage.NewEvent] | None] = queue.SimpleQueue()
+        self._event_thread = threading.Thread(target=self._write_events, name="live-events", daemon=True)
+        self._event_thread.start()
+        self._worker = ThreadPoolExecutor(1, thread_name_prefix="live-trial-end")
+
+    # --- runtimes -------------------------------------------------------------------------
+    def _build(self, key: str) -> SessionRuntime:
+        pid = self._owner[key]
+        return SessionRuntime(
+            sink=SampleWriterSink(self.samples),
+            on_event=lambda kind, payload: self._queue_event(pid, kind, payload),
+            on_trial_end=lambda summary: self._worker.submit(self._store_trial_end, pid, summary),
+            controllers=self.conditions.factory, name=key[:8])
+
+    def key_of(self, participant_id: int) -> str:
+        with self._lock:
+            if participant_id not in self._keys:
+                key = secrets.token_hex(16)  # hex: no letters to spell a condition with
+                self._keys[participant_id], self._owner[key] = key, participant_id
+            return self._keys[participant_id]
+
+    def runtime(self, participant_id: int) -> SessionRuntime:
+        """The participant's runtime, started on first use (about a second)."""
+        return self.sessions.get_or_create(self.key_of(participant_id))
+
+    def existing(self, participant_id: int) -> SessionRuntime | None:
+        key = self._keys.get(participant_id)
+        return None if key is None else self.sessions.get(key)
+
+    def port_of_key(self, key: str) -> int | None:
+        """The loopback viser port of a live key (for the relay); None if unknown."""
+        return self.sessions.port(key)
+
+    def view_path(self, participant_id: int) -> str | None:
+        """Where the participant's page finds its 3-D view, once the runtime runs."""
+        key = self._keys.get(participant_id)
+        return None if key is None or key not in self.sessions else f"/viser/{key}/"
+
+    # --- trials ---------------------------------------------------------------------------
+    def start_trial(self, db: Session, participant: Participant, step_id: str) -> Where:
+        """Record the start (the rules refuse a wrong step before anything runs), then run it."""
+        runtime = self.runtime(participant.id)
+        protocol = self.flow.protocol(db, participant)
+        where = self.flow.where(db, participant)
+        step = where.plan.step(step_id)
+        live_condition = self.conditions.live(protocol.condition(step.condition_id)) if step.condition_id else None
+        where, trial_id = self.flow.start_trial(db, participant, step_id)
+        self._trial[participant.id] = trial_id
+        try:
+            runtime.start_trial(trial_id, step.duration_s, live_condition).result(timeout=5.0)
+        except Exception:
+            self._trial.pop(participant.id, None)
+            self.flow.end_trial(db, participant, trial_id, completed=False, resets=0, gripper_toggles=0,
+                                subtasks={})
+            raise
+        return where
+
+    def _store_trial_end(self, participant_id: int, summary: TrialSummary) -> None:
+        try:
+            self.samples.flush(timeout_s=5.0)
+            with self.db.session() as s:
+                p = storage.get_participant(s, participant_id=participant_id)
+                self.flow.end_trial(s, p, summary.trial_id, completed=summary.reason == "completed",
+                                    resets=summary.resets, gripper_toggles=summary.gripper_toggles,
+                                    subtasks=summary.subtasks)
+        except Exception:  # logged; the trial stays running in the database until the restart rule
+            log.exception("could not store the end of trial %s", summary.trial_id)
+        finally:
+            if self._trial.get(participant_id) == summary.trial_id:
+                self._trial.pop(participant_id, None)
+
+    def control(self, participant_id: int, command: str) -> None:
+        """``pause``, ``resume`` or ``abort`` the participant's running trial (experimenter)."""
+        runtime = self.existing(participant_id)
+        if runtime is None:
+            raise storage.NotFoundError("this participant has no live session")
+        getattr(runtime, command)().result(timeout=5.0)
+        if command == "abort":
+            self.settle()
+
+    def settle(self) -> None:
+        """Wait until every trial end reported so far is stored."""
+        self._worker.submit(lambda: None).result(timeout=30.0)
+
+    def stop(self, participant_id: int) -> None:
+        """Close the participant's runtime (a running trial ends as aborted) and store it all."""
+        key = self._keys.get(participant_id)
+        if key is not None and self.sessions.close(key):
+            self.settle()
+
+    # --- status ---------------------------------------------------------------------------
+    def participant_status(self, participant_id: int) -> dict[str, Any] | None:
+        """What the participant may see of their live session (no condition, no map)."""
+        runtime = self.existing(participant_id)
+        return None if runtime is None else runtime.status()
+
+    def status_of(self, participant_id: int) -> dict[str, Any] | None:
+        """For the experimenter: the participant's status, loop health and view path."""
+        runtime = self.existing(participant_id)
+        if runtime is None:
+            return None
+        return {**runtime.status(), "stats": runtime.stats(), "view": self.view_path(participant_id),
+                "trial_id": self._trial.get(participant_id)}
+
+    def writer_status(self) -> dict[str, Any]:
+        """The sample writer's health (is the database keeping up?), JSON-ready."""
+        s = self.samples.status
+        return {"state": s.state.value, "appended": s.appended, "written": s.written, "pending": s.pending,
+                "rejected": s.rejected, "last_error": s.last_error,
+                "failing_since": None if s.failing_since is None else s.failing_since.isoformat()}
+
+    # --- events ---------------------------------------------------------------------------
+    def _queue_event(self, participant_id: int, kind: str, payload: dict[str, Any]) -> None:
+        trial_id = payload.get("trial_id", self._trial.get(participant_id))
+        self._events.put((participant_id, storage.NewEvent(kind=kind, payload=payload, trial_id=trial_id,
+                                                           time=datetime.now(timezone.utc))))
+
+    def _write_events(self) -> None:
+        stop = False
+        while not stop:
+            batch: dict[int, list[storage.NewEvent]] = {}
+            try:
+                item = self._events.get(timeout=EVENT_FLUSH_S)
+                while True:
+                    if item is None:
+                        stop = True
+                        break
+                    batch.setdefault(item[0], []).append(item[1])
+                    item = self._events.get_nowait()
+            except queue.Empty:
+                pass
+            for pid, events in batch.items():
+                try:
+                    with self.db.session() as s:
+                        storage.add_events(s, participant_id=pid, events=events)
+                except Exception:
+                    log.exception("could not store %d live events of participant %s", len(events), pid)
+
+    def close(self) -> None:
+        """Stop every runtime, store what they reported, stop the writers."""
+        self.sessions.close_all()
+        self._worker.shutdown(wait=True)
+        self._events.put(None)
+        self._event_thread.join(timeout=10.0)
+        self.samples.close()

@@ -1,0 +1,74 @@
+"""What the server does once at start: migrate, recover, make sure there is an admin and a study."""
+
+from __future__ import annotations
+
+import secrets
+import sys
+from importlib import resources
+from pathlib import Path
+
+from sqlalchemy import select
+
+from app import storage
+from app.config import Settings
+from app.db import Database
+from app.db.models import AdminUser
+from app.services.flow import Flow
+from study_protocol import Protocol, assign, bundled_protocols, parse_protocol
+
+DEFAULT_STUDY = "default study"
+
+
+def protocol_text(name_or_path: str) -> tuple[str, str]:
+    """(protocol name, YAML text) of a bundled protocol (``default``, ``short``) or a file."""
+    if name_or_path in bundled_protocols():
+        text = resources.files("study_protocol").joinpath("protocols", f"{name_or_path}.yaml").read_text()
+        return name_or_path, text
+    path = Path(name_or_path)
+    try:
+        return path.stem, path.read_text()
+    except OSError as exc:
+        raise FileNotFoundError(f"protocol {name_or_path!r} is neither a bundled protocol "
+                                f"({', '.join(bundled_protocols())}) nor a readable file: {exc}") from exc
+
+
+def ensure_admin_account(db: Database, settings: Settings) -> str | None:
+    """The configured admin account; with no password configured and no account yet, a
+    generated password (returned and printed once; only its hash is stored)."""
+    with db.session() as s:
+        if settings.admin_password is not None:
+            storage.ensure_admin(s, username=settings.admin_username,
+                                 password=settings.admin_password.get_secret_value())
+            return None
+        if s.scalars(select(AdminUser.id)).first() is not None:
+            return None
+        generated = secrets.token_urlsafe(15)
+        storage.create_admin(s, username=settings.admin_username, password=generated)
+    print(f"teleop-study: created the admin account {settings.admin_username!r} with the password "
+          f"{generated}\n  (shown once, only its hash is kept; set TELEOP_STUDY_ADMIN_PASSWORD to change it)",
+          file=sys.stderr, flush=True)
+    return generated
+
+
+def ensure_default_study(db: Database, settings: Settings) -> int:
+    """The id of the first study; at the very first start, one with the configured protocol."""
+    with db.session() as s:
+        studies = storage.list_studies(s)
+        if studies:
+            return studies[0].id
+        name, text = protocol_text(settings.protocol)
+        parse_protocol(text, name)  # a bad protocol stops the start with its line and field
+        return storage.create_study(s, name=DEFAULT_STUDY, protocol_name=name, protocol_yaml=text).id
+
+
+def condition_plan(protocol: Protocol, enrolment_index: int) -> storage.ConditionPlan:
+    """The counterbalanced order (and labels) for the ``enrolment_index``-th participant."""
+    a = assign(protocol, enrolment_index)
+    return storage.ConditionPlan(condition_order=a.order, method=a.method, latin_square_row=a.row,
+                                 seed=a.seed, labels=[protocol.condition(c).label for c in a.order])
+
+
+def recover(db: Database, flow: Flow) -> list[int]:
+    """Trials a killed server left running become interrupted (their samples stay)."""
+    with db.session() as s:
+        return flow.recover(s)
