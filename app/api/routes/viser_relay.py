@@ -1,0 +1,173 @@
+"""The live 3-D view of a session through the app's one public port.
+
+Each live session runs its own viser server on a loopback port (viser is not
+ASGI). This router serves viser's client build (``viser/client/build/index.html``,
+self-contained: it works offline) at ``/viser/{session}/`` and relays the page's
+WebSocket to the session's server. The client connects to its page URL with the
+scheme swapped, the query dropped and the trailing slash removed, so the page
+``/viser/{session}/`` opens ``ws(s)://<host>/viser/{session}``; both that path and
+the one with the slash are relayed, frames unchanged in both directions (binary
+msgpack from viser, whatever the client sends), with the ``viser-v<version>``
+subprotocol the client asked for. ``session`` is an opaque key: ``get_port``
+decides whether it names a live session (None: 404); the loopback port never
+reaches the client.
+
+The relay adds one hop inside this process; serve it with WebSocket compression
+off (uvicorn ``ws_per_message_deflate=False``): viser's frames are already zstd
+compressed, and deflating them again costs CPU on every frame.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import inspect
+import logging
+import mimetypes
+from collections.abc import Awaitable, Callable
+from pathlib import Path
+from urllib.parse import quote
+
+import viser
+import websockets
+from fastapi import APIRouter, HTTPException, Request, WebSocket
+from fastapi.responses import FileResponse, PlainTextResponse, RedirectResponse, Response
+from starlette.concurrency import run_in_threadpool
+from starlette.websockets import WebSocketDisconnect
+
+log = logging.getLogger(__name__)
+
+CLIENT_BUILD = Path(viser.__file__).resolve().parent / "client" / "build"
+SUBPROTOCOL_PREFIX = "viser-v"
+PortLookup = Callable[[str], "int | None | Awaitable[int | None]"]
+PAGE_HEADERS = {"Cache-Control": "no-cache", "X-Content-Type-Options": "nosniff", "Referrer-Policy": "no-referrer"}
+_UNSENDABLE = {1005: 1000, 1006: 1011, 1015: 1011}  # close codes a server may not send, and what to send instead
+
+
+def close_code(code: int | None) -> int:
+    """A close code that may be sent on a WebSocket for one received (or None)."""
+    if code is None:
+        return 1000
+    code = _UNSENDABLE.get(code, code)
+    return code if 1000 <= code <= 1014 or 3000 <= code <= 4999 else 1011
+
+
+async def _port(get_port: PortLookup, session: str) -> int | None:
+    """The lookup may be sync (run in the thread pool: it may touch the database) or async."""
+    if inspect.iscoroutinefunction(get_port):
+        return await get_port(session)
+    result = await run_in_threadpool(get_port, session)
+    return await result if inspect.isawaitable(result) else result
+
+
+async def _deny(websocket: WebSocket, status: int, detail: str) -> None:
+    """Refuse a WebSocket handshake with an HTTP status (or a close frame if the server
+    cannot send one)."""
+    try:
+        await websocket.send_denial_response(PlainTextResponse(detail, status_code=status))
+    except RuntimeError:
+        await websocket.close(code=1008, reason=detail[:120])
+
+
+async def relay(websocket: WebSocket, port: int) -> None:
+    """Carry frames between ``websocket`` (accepted here) and ``ws://127.0.0.1:{port}``
+    until either side closes; the other side is then closed with the same code."""
+    asked = [p for p in websocket.scope.get("subprotocols", []) if p.startswith(SUBPROTOCOL_PREFIX)]
+    if not asked:
+        await _deny(websocket, 400, f"a viser client asks for the {SUBPROTOCOL_PREFIX}<version> subprotocol")
+        return
+    try:
+        upstream = await websockets.connect(
+            f"ws://127.0.0.1:{port}", subprotocols=[websockets.Subprotocol(p) for p in asked],
+            compression=None, max_size=None, open_timeout=5, ping_interval=None)
+    except (OSError, TimeoutError, websockets.InvalidHandshake) as exc:
+        log.warning("viser relay: cannot reach the session's viewer: %s", exc)
+        await _deny(websocket, 502, "the live view is not available")
+        return
+    await websocket.accept(subprotocol=upstream.subprotocol)
+
+    async def to_upstream() -> int:
+        while True:
+            message = await websocket.receive()
+            if message["type"] == "websocket.disconnect":
+                return int(message.get("code") or 1000)
+            data = message.get("bytes")
+            if data is None:
+                data = message.get("text")
+            if data is not None:
+                await upstream.send(data)
+
+    async def to_client() -> None:
+        async for data in upstream:
+            if isinstance(data, bytes):
+                await websocket.send_bytes(data)
+            else:
+                await websocket.send_text(data)
+
+    client_side = asyncio.create_task(to_upstream())
+    server_side = asyncio.create_task(to_client())
+    try:
+        done, _ = await asyncio.wait({client_side, server_side}, return_when=asyncio.FIRST_COMPLETED)
+    finally:
+        for task in (client_side, server_side):
+            task.cancel()
+        results = await asyncio.gather(client_side, server_side, return_exceptions=True)
+    if client_side in done and not isinstance(results[0], BaseException):
+        await upstream.close(code=close_code(results[0]))  # the browser left: tell viser
+        return
+    await upstream.close()
+    if server_side in done and isinstance(results[1], (WebSocketDisconnect, OSError)):
+        return  # sending to the browser failed: it is gone
+    with contextlib.suppress(RuntimeError, WebSocketDisconnect, OSError):
+        await websocket.close(code=close_code(upstream.close_code), reason=(upstream.close_reason or "")[:120])
+
+
+def viser_relay_router(get_port: PortLookup, *, prefix: str = "/viser",
+                       client_build: Path = CLIENT_BUILD) -> APIRouter:
+    """Routes under ``{prefix}/{session}/``: the client page, its assets (if a build has
+    any besides index.html) and the WebSocket relay. ``get_port(session)`` gives the
+    loopback port of the session's viser server, or None for an unknown (or
+    forbidden) session."""
+    root = client_build.resolve()
+    index = root / "index.html"
+    if not index.is_file():
+        raise FileNotFoundError(f"viser's client build is missing: {index} (reinstall viser)")
+    router = APIRouter(tags=["live view"])
+
+    async def known(session: str) -> int:
+        port = await _port(get_port, session)
+        if port is None:
+            raise HTTPException(404, "no live view for this session")
+        return port
+
+    @router.get(prefix + "/{session}", include_in_schema=False)
+    async def page_without_slash(session: str, request: Request) -> Response:
+        await known(session)
+        query = f"?{request.url.query}" if request.url.query else ""
+        return RedirectResponse(f"{quote(session, safe='')}/{query}", status_code=307)  # relative: any mount
+
+    @router.get(prefix + "/{session}/")
+    async def page(session: str) -> Response:
+        """The viser client page of a live session."""
+        await known(session)
+        return FileResponse(index, media_type="text/html; charset=utf-8", headers=PAGE_HEADERS)
+
+    @router.get(prefix + "/{session}/{asset:path}", include_in_schema=False)
+    async def asset(session: str, asset: str) -> Response:
+        await known(session)
+        path = (root / asset).resolve()
+        if not path.is_relative_to(root) or not path.is_file():
+            raise HTTPException(404, f"no such file in the viewer: {asset}")
+        media_type = mimetypes.guess_type(path.name)[0] or "application/octet-stream"
+        return FileResponse(path, media_type=media_type, headers=PAGE_HEADERS)
+
+    async def websocket_relay(websocket: WebSocket, session: str) -> None:
+        port = await _port(get_port, session)
+        if port is None:
+            await _deny(websocket, 404, "no live view for this session")
+            return
+        await relay(websocket, port)
+
+    router.add_api_websocket_route(prefix + "/{session}", websocket_relay)
+    router.add_api_websocket_route(prefix + "/{session}/", websocket_relay)
+    return router

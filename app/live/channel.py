@@ -1,0 +1,161 @@
+"""The input side of a live session: what the network threads store, what the loop reads.
+
+:class:`InputChannel` is one WebSocket connection: :meth:`InputChannel.receive`
+parses a frame (see :mod:`app.live.input`), keeps the connection's press
+counters and sequence number, and stores the result in the session's
+:class:`InputState`; it returns the replies to send. It never touches the
+world: the session loop calls :meth:`InputState.take` once per control step.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+from app.live.errors import InputError, SessionClosedError
+from app.live.input import (
+    BUTTONS, ButtonCounts, InputMessage, PingMessage, RateLimiter, VisibilityMessage, parse_message, pong,
+    press_delta, rate_limited_error,
+)
+
+
+@dataclass(frozen=True)
+class InputSnapshot:
+    """What the loop reads per control step.
+
+    stick: (2,) last accepted axes (zero after a refused message or a closed connection);
+    age_s: time since it was received [s] (inf: never); hidden: the page is hidden;
+    presses: button -> presses since the last snapshot; rtt_ms: the client's last
+    reported round trip [ms] or None; errors: refused messages since the last snapshot
+    (at most the 16 newest) and refused_total, their count since the session started.
+    """
+
+    stick: tuple[float, float]
+    age_s: float
+    hidden: bool
+    presses: dict[str, int]
+    rtt_ms: float | None
+    errors: tuple[InputError, ...] = ()
+    refused_total: int = 0
+    dropped_total: int = 0
+
+
+@dataclass
+class InputState:
+    """Input shared by the connections (writers, any thread) and the loop (reader)."""
+
+    clock: Callable[[], float] = time.monotonic
+    _lock: threading.Lock = field(default_factory=threading.Lock)
+    _stick: tuple[float, float] = (0.0, 0.0)
+    _received_at: float = -math.inf
+    _hidden: bool = False
+    _presses: dict[str, int] = field(default_factory=lambda: dict.fromkeys(BUTTONS, 0))
+    _rtt_ms: float | None = None
+    _errors: deque[InputError] = field(default_factory=lambda: deque(maxlen=16))
+    refused: int = 0
+    dropped: int = 0
+    closed: bool = False
+
+    def set_input(self, stick: tuple[float, float], presses: dict[str, int], now: float) -> None:
+        with self._lock:
+            self._stick, self._received_at = stick, now
+            for name, n in presses.items():
+                self._presses[name] += n
+
+    def refuse(self, error: InputError, zero_stick: bool = True) -> None:
+        """A refused message: never applied; the held stick goes to zero."""
+        with self._lock:
+            if zero_stick:
+                self._stick = (0.0, 0.0)
+            self._errors.append(error)
+            self.refused += 1
+
+    def drop(self, warn: InputError | None) -> None:
+        with self._lock:
+            self.dropped += 1
+            if warn is not None:
+                self._errors.append(warn)
+
+    def set_hidden(self, hidden: bool) -> None:
+        with self._lock:
+            self._hidden = hidden
+
+    def set_rtt(self, rtt_ms: float) -> None:
+        with self._lock:
+            self._rtt_ms = rtt_ms
+
+    def release(self) -> None:
+        """A connection closed: centre the stick."""
+        with self._lock:
+            self._stick, self._received_at = (0.0, 0.0), -math.inf
+
+    def take(self, now: float) -> InputSnapshot:
+        """The input for the control step at ``now`` [s, same clock]; drains presses and errors."""
+        with self._lock:
+            presses = dict(self._presses)
+            for name in self._presses:
+                self._presses[name] = 0
+            errors = tuple(self._errors)
+            self._errors.clear()
+            return InputSnapshot(self._stick, now - self._received_at, self._hidden, presses, self._rtt_ms,
+                                 errors, self.refused, self.dropped)
+
+
+class InputChannel:
+    """One participant connection. Call :meth:`receive` for each frame (from any single
+    thread, e.g. the WebSocket handler) and send back what it returns; :meth:`close`
+    when the connection ends."""
+
+    def __init__(self, state: InputState, max_messages_per_s: float = 240.0, max_presses: int = 4) -> None:
+        self._state = state
+        self._limiter = RateLimiter(max_messages_per_s)
+        self._max_presses = max_presses
+        self._counts = ButtonCounts()
+        self._seq = -1
+        self.closed = False
+
+    def receive(self, raw: str | bytes) -> list[dict[str, Any]]:
+        """Handle one frame; returns the replies (pong, error) as JSON-ready dicts.
+        SessionClosedError once the session has closed."""
+        if self._state.closed:
+            raise SessionClosedError("this live session has ended")
+        if self.closed:
+            raise SessionClosedError("this input connection was closed")
+        now = self._state.clock()
+        verdict = self._limiter.admit(now)
+        if verdict != "ok":
+            warning = rate_limited_error(self._limiter.rate) if verdict == "warn" else None
+            self._state.drop(warning)
+            return [warning.to_message()] if warning else []
+        try:
+            message = parse_message(raw)
+            if isinstance(message, InputMessage):
+                return self._input(message, now)
+        except InputError as error:
+            self._state.refuse(error)
+            return [error.to_message()]
+        if isinstance(message, PingMessage):
+            if message.rtt_ms is not None:
+                self._state.set_rtt(message.rtt_ms)
+            return [pong(message)]
+        assert isinstance(message, VisibilityMessage)
+        self._state.set_hidden(message.hidden)
+        return []
+
+    def _input(self, message: InputMessage, now: float) -> list[dict[str, Any]]:
+        if message.seq <= self._seq:
+            return []  # older than one already applied
+        presses = press_delta(self._counts, message.buttons, self._max_presses)
+        self._counts, self._seq = message.buttons, message.seq
+        self._state.set_input(message.axes, presses, now)
+        return []
+
+    def close(self) -> None:
+        if not self.closed:
+            self.closed = True
+            self._state.release()

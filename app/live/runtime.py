@@ -1,0 +1,400 @@
+"""One live participant: a world, its controller and detectors, a viser server, a loop.
+
+The loop runs in its own thread at the world's control rate (60 Hz). Each tick it
+drains the queued commands (start, pause, resume, abort), reads the latest input
+(zero-order hold; input older than ``stale_after_s`` or a hidden page counts as a
+centred stick), applies the button presses, runs the controller, steps the world,
+checks the subtasks, sends one sample to the sink and pushes the body poses to
+this session's viser server. It is the only code that touches the world: network
+handlers store input through an :class:`~app.live.channel.InputChannel` and
+commands return a :class:`concurrent.futures.Future` that the loop resolves.
+
+Between trials and while paused the world is not stepped: the arm holds still and
+the scene is frozen. Callbacks (``on_event``, ``on_trial_end``) run on the loop
+thread and must return quickly. Nothing the participant receives names the
+condition: the status carries no condition id and the mode only as a neutral
+label; the viser page has no GUI and node names from the model's bodies.
+"""
+
+from __future__ import annotations
+
+import logging
+import queue
+import threading
+import time
+from collections import Counter
+from collections.abc import Callable
+from concurrent.futures import Future
+from dataclasses import dataclass
+from typing import Any
+
+import mujoco
+import numpy as np
+import viser
+
+from app.live.channel import InputChannel, InputSnapshot, InputState
+from app.live.conditions import Condition, ControllerFactory, mode_label
+from app.live.errors import SessionClosedError, TrialError
+from app.live.input import BUTTON_BITS
+from app.live.sinks import FLAG_GRIPPER_CLOSED, FLAG_RESETTING, FLAG_STALE_INPUT, SampleSink
+from app.live.threads import single_thread_blas_here
+from app.live.timing import TickTimer
+from app.live.trial import SUBTASKS, EndReason, Trial, TrialClock, TrialSummary
+from app.sim.controllers import Controller, ModeSwitching
+from app.sim.detectors import SubtaskMonitor
+from app.sim.viewer.stream import SceneStream
+from app.sim.world import World
+
+log = logging.getLogger(__name__)
+
+EventCallback = Callable[[str, dict[str, Any]], None]
+TrialEndCallback = Callable[[TrialSummary], None]
+
+
+@dataclass(frozen=True)
+class RuntimeConfig:
+    """stale_after_s: input older than this counts as a centred stick [s];
+    max_messages_per_s: flood limit per connection; max_presses: presses of one button
+    applied per message; host/port: the viser server (port 0: any free port);
+    timing_window: ticks in the timing statistics; max_lag_ticks: further behind than
+    this, the loop skips ahead instead of catching up; error_log_every: a failing step
+    is logged the first time and then every this many times; single_thread_blas: the
+    loop thread's BLAS calls run on one thread (see :mod:`app.live.threads`)."""
+
+    stale_after_s: float = 0.25
+    max_messages_per_s: float = 240.0
+    max_presses: int = 4
+    host: str = "127.0.0.1"
+    port: int = 0
+    timing_window: int = 600
+    max_lag_ticks: int = 15
+    error_log_every: int = 600
+    single_thread_blas: bool = True
+
+
+class SessionRuntime:
+    """The live session of one participant (see the module docstring). Starts its viser
+    server and loop thread at construction; :meth:`close` stops both."""
+
+    def __init__(self, *, sink: SampleSink | None = None, on_event: EventCallback | None = None,
+                 on_trial_end: TrialEndCallback | None = None, world: World | None = None,
+                 config: RuntimeConfig = RuntimeConfig(), controllers: ControllerFactory | None = None,
+                 name: str = "session") -> None:
+        self.config, self.name = config, name
+        self.world = world if world is not None else World()
+        self.monitor = SubtaskMonitor(self.world)
+        self.controller: Controller = ModeSwitching()  # replaced at each trial start
+        self._sink, self._on_event, self._on_trial_end = sink, on_event, on_trial_end
+        self._controllers = controllers or ControllerFactory()
+        self._state_dim = 8 if self.world.config.state_includes_gripper else 7
+        self.input = InputState()
+        self._requests: queue.SimpleQueue[tuple[str, Any, Future]] = queue.SimpleQueue()
+        self._trial: Trial | None = None
+        self.last_summary: TrialSummary | None = None
+        self._subtasks: dict[str, float | None] = dict.fromkeys(SUBTASKS)
+        self._status_lock = threading.Lock()
+        self._status: dict[str, Any] = {}
+        self._rtt: float | None = None
+        self._errors: Counter[str] = Counter()
+        self._frames = 0  # pose frames pushed to the viser server
+        self._input_error_at, self._unreported_errors = -float("inf"), 0
+        self._timer = TickTimer(self.world.dt, config.timing_window)
+        self._stop = threading.Event()
+        self._closed = False
+        self._command_lock = threading.Lock()  # a command is queued before close() or refused
+        self._cup = self.world.model.body("cup").id
+        self._server = viser.ViserServer(host=config.host, port=config.port, verbose=False)
+        try:
+            self._hide_gui()
+            self.stream = SceneStream(self._server, self.world)
+            self._publish_status(time.monotonic())
+            self._thread = threading.Thread(target=self._run, name=f"live-{name}", daemon=True)
+            self._thread.start()
+        except BaseException:
+            self._server.stop()
+            raise
+
+    # --- the network's and the experimenter's side -------------------------------------
+    @property
+    def port(self) -> int:
+        """The loopback port of this session's viser server (never shown to a client)."""
+        return self._server.get_port()
+
+    def open_input(self) -> InputChannel:
+        """An input channel for a new participant connection."""
+        if self._closed:
+            raise SessionClosedError("this live session has ended")
+        return InputChannel(self.input, self.config.max_messages_per_s, self.config.max_presses)
+
+    def start_trial(self, trial_id: int, duration_s: float, condition: Condition) -> Future:
+        """Start a trial at the next control step: the scene reset, a fresh controller for
+        ``condition``, a timer of ``duration_s`` [s]. ConditionError (a bad map) and
+        ValueError (a bad duration) are raised here; TrialError (one is running) comes
+        through the future."""
+        TrialClock(duration_s, 0.0)  # validates the duration before anything is queued
+        controller = self._controllers.build(condition, self._state_dim)
+        return self._command("start", (int(trial_id), float(duration_s), controller))
+
+    def pause(self) -> Future:
+        """Hold the robot and stop the trial's timer (TrialError: no trial running)."""
+        return self._command("pause")
+
+    def resume(self) -> Future:
+        return self._command("resume")
+
+    def abort(self) -> Future:
+        """End the running trial now, reason ``aborted``."""
+        return self._command("abort")
+
+    def status(self) -> dict[str, Any]:
+        """What the participant may see: t_left [s] or None, subtasks {grab, pour, dispose:
+        trial time [s] or None}, mode (a neutral label, mode switching only, else None),
+        latency_ms (the client's round trip) or None, running, paused."""
+        with self._status_lock:
+            out = dict(self._status)
+        out["subtasks"] = dict(out["subtasks"])
+        return out
+
+    def status_message(self) -> dict[str, Any]:
+        """:meth:`status` as a message for the participant's WebSocket."""
+        return {"type": "status", **self.status()}
+
+    def stats(self) -> dict[str, Any]:
+        """Loop health for the experimenter: timing (rate_hz, missed, skipped, tick p50/p99
+        [ms]...), frames (pose frames pushed to viser), loop_errors per step, input
+        refused/dropped, viewers connected."""
+        snap = self._timer.stats().as_dict()
+        try:
+            viewers = len(self._server.get_clients())
+        except Exception:  # noqa: BLE001 - a statistic, never a failure
+            viewers = -1
+        with self._status_lock:
+            errors = dict(self._errors)
+        return {**snap, "frames": self._frames, "loop_errors": errors, "input_refused": self.input.refused,
+                "input_dropped": self.input.dropped, "viewers": viewers}
+
+    def close(self) -> None:
+        """Stop the loop (ending a running trial as ``aborted``) and the viser server."""
+        with self._command_lock:
+            if self._closed:
+                return
+            self._closed = True
+        self.input.closed = True
+        self._stop.set()
+        if self._thread.is_alive() and threading.current_thread() is not self._thread:
+            self._thread.join(timeout=5.0)
+        now = time.monotonic()
+        if self._trial is not None:
+            self._end("aborted", now)
+        while True:
+            try:
+                _, _, future = self._requests.get_nowait()
+            except queue.Empty:
+                break
+            future.set_exception(SessionClosedError("the live session closed before the command ran"))
+        self._server.stop()
+
+    def __enter__(self) -> SessionRuntime:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # --- the loop ----------------------------------------------------------------------
+    def _command(self, kind: str, payload: Any = None) -> Future:
+        future: Future = Future()
+        with self._command_lock:
+            if not self._closed:
+                self._requests.put((kind, payload, future))
+                return future
+        future.set_exception(SessionClosedError("this live session has ended"))
+        return future
+
+    def _single_thread_blas(self) -> None:
+        if self.config.single_thread_blas:
+            self._guard("blas", single_thread_blas_here)
+
+    def _run(self) -> None:
+        self._single_thread_blas()
+        period, lag = self.world.dt, self.config.max_lag_ticks
+        deadline = time.perf_counter()
+        while not self._stop.is_set():
+            start = time.perf_counter()
+            self._guard("tick", self._tick, time.monotonic())
+            end = time.perf_counter()
+            deadline += period
+            self._timer.record(start, end - start, end > deadline)
+            wait = deadline - time.perf_counter()
+            if wait > 0:
+                self._stop.wait(wait)
+            elif -wait > lag * period:
+                self._timer.skip(int(-wait / period))
+                deadline = time.perf_counter()
+
+    def _tick(self, now: float) -> None:
+        done: list[tuple[Future, BaseException | None]] = []
+        try:
+            while True:
+                try:
+                    kind, payload, future = self._requests.get_nowait()
+                except queue.Empty:
+                    break
+                done.append((future, self._guard("command", self._apply, kind, payload, now, return_error=True)))
+            trial = self._trial
+            if trial is not None and not trial.clock.paused and trial.clock.elapsed(now) >= trial.clock.duration_s:
+                self._end("completed", now)
+            snap = self.input.take(now)
+            self._rtt = snap.rtt_ms
+            self._input_errors(snap, now)
+            trial = self._trial
+            if trial is not None and not trial.clock.paused:
+                self._step(trial, snap, now)
+            if self._guard("push", self.stream.push, default=0):
+                self._frames += 1
+            self._publish_status(now)
+        finally:
+            for future, error in done:
+                if error is None:
+                    future.set_result(None)
+                else:
+                    future.set_exception(error)
+
+    def _input_errors(self, snap: InputSnapshot, now: float) -> None:
+        """``input_error`` events: at most one per second, with the count of the refused
+        messages not reported since (a client sending garbage must not flood the log)."""
+        self._unreported_errors += len(snap.errors)
+        if snap.errors and now - self._input_error_at >= 1.0:
+            first = snap.errors[0]
+            self._emit("input_error", {"code": first.code, "message": first.message,
+                                       "suppressed": self._unreported_errors - 1})
+            self._input_error_at, self._unreported_errors = now, 0
+
+    def _apply(self, kind: str, payload: Any, now: float) -> None:
+        trial = self._trial
+        if kind == "start":
+            if trial is not None:
+                raise TrialError(f"trial {trial.trial_id} is still running: abort it before starting another")
+            trial_id, duration_s, controller = payload
+            self._single_thread_blas()  # a map may have loaded another BLAS
+            self.world.reset_scene()
+            self.monitor.reset()
+            self.controller = controller
+            self._trial = Trial(trial_id, TrialClock(duration_s, now), controller)
+            self._subtasks = self._trial.subtasks
+            self._emit("trial_start", {"trial_id": trial_id, "duration_s": duration_s})
+            return
+        if trial is None:
+            raise TrialError(f"cannot {kind}: no trial is running")
+        if kind == "pause":
+            if trial.clock.paused:
+                raise TrialError("the trial is already paused")
+            trial.clock.pause(now)
+            self._emit("pause", {"t": trial.clock.elapsed(now)})
+        elif kind == "resume":
+            if not trial.clock.paused:
+                raise TrialError("the trial is not paused")
+            trial.clock.resume(now)
+            self._emit("resume", {"t": trial.clock.elapsed(now)})
+        elif kind == "abort":
+            self._end("aborted", now)
+        else:
+            raise TrialError(f"unknown command {kind!r}")
+
+    def _step(self, trial: Trial, snap: InputSnapshot, now: float) -> None:
+        world, t = self.world, trial.clock.elapsed(now)
+        stale = snap.age_s > self.config.stale_after_s or snap.hidden
+        stick = np.zeros(2) if stale else np.array(snap.stick, dtype=np.float64)
+        buttons = 0
+        for _ in range(snap.presses["gripper"]):
+            world.toggle_gripper()
+            trial.gripper_toggles += 1
+            buttons |= BUTTON_BITS["gripper"]
+            self._emit("gripper", {"t": t, "closed": world.gripper_closed})
+        for _ in range(snap.presses["reset"]):
+            world.reset_arm()
+            trial.resets += 1
+            buttons |= BUTTON_BITS["reset"]
+            self._emit("reset", {"t": t, "count": trial.resets})
+        for _ in range(snap.presses["mode"]):
+            buttons |= BUTTON_BITS["mode"]
+            if self.controller.mode is not None:
+                self.controller.next_mode()
+                trial.mode_switches += 1
+                self._emit("mode", {"t": t, "mode": mode_label(self.controller.mode)})
+        qdot = self._guard("controller", self.controller.joint_velocity, world, stick, default=None)
+        qdot = np.zeros(7) if qdot is None else np.asarray(qdot, dtype=np.float64)
+        if self._guard("world", world.step, qdot, default=False) is False:
+            qdot = np.zeros(7)  # refused (NaN from a map): the arm did not move
+        for event in self._guard("detectors", self.monitor.update, default=[]) or []:
+            if trial.subtasks.get(event.name) is None:
+                trial.subtasks[event.name] = round(t, 4)
+                self._emit("subtask", {"name": event.name, "t": round(t, 4)})
+        flags = ((FLAG_RESETTING if world.is_resetting else 0) | (FLAG_GRIPPER_CLOSED if world.gripper_closed else 0)
+                 | (FLAG_STALE_INPUT if stale else 0))
+        if self._sink is not None:
+            self._guard("sink", self._sink.append, self._sample(trial.trial_id, t, stick, buttons, qdot, flags))
+        trial.samples += 1
+
+    def _sample(self, trial_id: int, t: float, stick: np.ndarray, buttons: int, qdot: np.ndarray,
+                flags: int) -> dict[str, Any]:
+        d, w = self.world.data, self.world
+        quat = np.empty(4)
+        mujoco.mju_mat2Quat(quat, d.site_xmat[w.ee_site])
+        return {"trial_id": trial_id, "t": t, "stick_x": float(stick[0]), "stick_y": float(stick[1]),
+                "buttons": buttons, "q": w.joint_positions(), "qdot_cmd": qdot.copy(),
+                "ee_pos": d.site_xpos[w.ee_site].copy(), "ee_quat": quat,
+                "cup_pos": d.xpos[self._cup].copy(), "cup_quat": d.xquat[self._cup].copy(), "flags": flags}
+
+    def _end(self, reason: EndReason, now: float) -> None:
+        trial, self._trial = self._trial, None
+        if trial is None:
+            return
+        summary = trial.summary(reason, now)
+        self.last_summary = summary
+        self._emit("trial_end", summary.as_dict())
+        if self._on_trial_end is not None:
+            self._guard("on_trial_end", self._on_trial_end, summary)
+
+    def _emit(self, kind: str, payload: dict[str, Any]) -> None:
+        if self._on_event is not None:
+            self._guard("on_event", self._on_event, kind, payload)
+
+    def _publish_status(self, now: float) -> None:
+        trial = self._trial
+        status = {
+            "t_left": None if trial is None else round(trial.clock.left(now), 3),
+            "subtasks": dict(self._subtasks),
+            "mode": None if trial is None else mode_label(self.controller.mode),
+            "latency_ms": self._rtt,
+            "running": trial is not None,
+            "paused": trial is not None and trial.clock.paused,
+        }
+        with self._status_lock:
+            self._status = status
+
+    def _guard(self, step: str, fn: Callable[..., Any], *args: Any, default: Any = None,
+               return_error: bool = False) -> Any:
+        """Run one step of the loop; an exception is counted and logged (first, then every
+        ``error_log_every``), never raised out of the loop. ``return_error``: return the
+        exception (None on success) instead of the result."""
+        try:
+            result = fn(*args)
+            return None if return_error else result
+        except Exception as exc:  # noqa: BLE001 - the loop must keep running
+            if return_error and isinstance(exc, TrialError):
+                return exc
+            with self._status_lock:
+                self._errors[step] += 1
+                count = self._errors[step]
+            if count % self.config.error_log_every == 1 or self.config.error_log_every == 1:
+                log.exception("live session %s: %s failed (%d times)", self.name, step, count)
+            return exc if return_error else default
+
+    def _hide_gui(self) -> None:
+        """No GUI on the participant's page: no logo, no share button, the panel minimised."""
+        gui = self._server.gui
+        gui.configure_theme(show_logo=False, show_share_button=False)
+        try:
+            gui.main_panel.minimize()
+        except AttributeError:  # older viser: no main panel handle
+            pass

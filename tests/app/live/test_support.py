@@ -1,0 +1,74 @@
+"""Small parts of the live runtime: the sample sink adapter to the storage layer's writer,
+the per-thread BLAS setting, the tick timer and the trial clock."""
+
+from __future__ import annotations
+
+import threading
+
+import numpy as np
+import pytest
+
+from app.live.threads import loaded_openblas, single_thread_blas_here
+from app.live.timing import TickTimer
+from app.live.trial import TrialClock
+
+
+def sample(trial_id: int = 3) -> dict:
+    return {"trial_id": trial_id, "t": 0.5, "stick_x": 0.25, "stick_y": -1.0, "buttons": 5,
+            "q": np.arange(7.0), "qdot_cmd": np.ones(7), "ee_pos": np.array([0.1, 0.2, 0.3]),
+            "ee_quat": np.array([1.0, 0, 0, 0]), "cup_pos": np.zeros(3), "cup_quat": np.array([0, 1.0, 0, 0]),
+            "flags": 6}
+
+
+def test_samples_reach_a_storage_writer_as_its_sample_rows():
+    storage = pytest.importorskip("app.storage.samples")
+    from app.live import SampleWriterSink
+
+    class Writer:
+        def __init__(self):
+            self.rows = []
+
+        def append(self, trial_id, row):
+            self.rows.append((trial_id, row))
+
+    writer = Writer()
+    SampleWriterSink(writer).append(sample())
+    ((trial_id, row),) = writer.rows
+    assert trial_id == 3 and isinstance(row, storage.Sample)
+    assert (row.t, tuple(row.stick), row.buttons, row.flags) == (0.5, (0.25, -1.0), 5, 6)
+    np.testing.assert_array_equal(row.q, np.arange(7.0))
+    np.testing.assert_array_equal(row.qd_cmd, np.ones(7))
+    np.testing.assert_array_equal(row.cup_quat, [0, 1.0, 0, 0])
+
+
+def test_blas_is_made_single_threaded_for_the_calling_thread_only():
+    assert np.linalg.solve(np.eye(3), np.ones(3)).sum() == 3  # numpy's OpenBLAS is loaded
+    if not loaded_openblas():
+        pytest.skip("no OpenBLAS loaded in this process (not Linux, or another BLAS)")
+    done = []
+    thread = threading.Thread(target=lambda: done.append(single_thread_blas_here()))
+    thread.start()
+    thread.join()
+    assert done[0] >= 1
+
+
+def test_tick_timer_reports_rate_misses_and_percentiles():
+    timer = TickTimer(period_s=0.01, window=100)
+    for i in range(100):
+        timer.record(start=i * 0.01, duration=0.002 if i % 10 else 0.02, late=i % 10 == 0)
+    timer.skip(3)
+    stats = timer.stats()
+    assert stats.rate_hz == pytest.approx(100.0) and stats.ticks == 100 and stats.missed == 10
+    assert stats.skipped == 3 and stats.tick_p50_ms == pytest.approx(2.0) and stats.tick_max_ms == pytest.approx(20)
+    assert TickTimer(0.01).stats().rate_hz == 0.0
+
+
+def test_trial_clock_excludes_pauses():
+    clock = TrialClock(10.0, start=100.0)
+    assert clock.elapsed(103.0) == 3.0
+    clock.pause(103.0)
+    assert clock.paused and clock.elapsed(108.0) == 3.0
+    clock.resume(108.0)
+    assert clock.elapsed(110.0) == 5.0 and clock.left(110.0) == 5.0 and clock.left(200.0) == 0.0
+    with pytest.raises(ValueError, match="duration_s must be a positive number of seconds"):
+        TrialClock(0, 0.0)
