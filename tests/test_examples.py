@@ -26,3 +26,11 @@ def test_train_then_audit_examples(robottasks9, tmp_path):
     audited = _load("01_models/02_audit_map.py").main(trained["map"], str(robottasks9))
     assert audited["properties"]["oddness_error"] < 1e-9
     assert len(audited["linearity"]["cosine_mean"]) == 3
+
+
+def test_analyse_an_export_example(tmp_path):
+    result = _load("03_analysis/01_analyse_an_export.py").main(str(tmp_path))
+    tests = {t["id"]: t for t in result["analysis"]["tests"]}
+    assert tests["within.friedman.nasa_tlx"]["p_value"] < 0.05  # the synthetic effect is found
+    assert (tmp_path / "report" / "report.html").is_file()
+    assert (tmp_path / "export" / "codebook.csv").is_file()

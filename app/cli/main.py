@@ -5,9 +5,9 @@ from __future__ import annotations
 import argparse
 import sys
 
-from app.cli import audit, bench, demos, evaluate, serve, sim, train
+from app.cli import analyze, audit, bench, demos, evaluate, export, serve, sim, train
 
-COMMANDS = (serve, demos, train, evaluate, audit, bench, sim)
+COMMANDS = (serve, demos, train, evaluate, audit, analyze, export, bench, sim)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -22,12 +22,13 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    from analysis.errors import AnalysisError
     from app.sim.errors import SimError
     from models.errors import ModelsError
 
     try:
         return int(args.run(args) or 0)
-    except (ModelsError, SimError) as exc:
+    except (ModelsError, SimError, AnalysisError) as exc:
         print(f"teleop-study {args.command}: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

@@ -1,0 +1,159 @@
+"""The tidy CSV files of an export (DESIGN section 5) and their codebook.
+
+One row per observation, snake_case columns. :data:`TABLES` lists every file's
+columns with type, unit and meaning; :func:`write_codebook` writes them as
+``codebook.csv`` (columns ``file, column, type, unit, meaning``) beside the data.
+
+Types: ``string``; ``integer``; ``number`` (decimal, ``.`` as separator);
+``boolean`` (``1``/``0``); ``datetime`` (ISO 8601 in UTC); ``json`` (a JSON
+object as text). An empty cell is a missing value. A text cell that would
+start with ``=``, ``+``, ``-``, ``@``, a tab or a carriage return is written with
+a leading ``'`` so that a spreadsheet shows it instead of running it.
+"""
+
+from __future__ import annotations
+
+import csv
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+
+@dataclass(frozen=True)
+class Column:
+    """One column of a tidy file: ``type`` as in the module docstring, ``unit`` ("" if none)."""
+
+    name: str
+    type: str
+    unit: str
+    meaning: str
+
+
+def _c(name: str, type_: str, unit: str, meaning: str) -> Column:
+    return Column(name, type_, unit, meaning)
+
+
+_PID = _c("participant_id", "string", "", "pseudonymous participant code (P001, P002, ...)")
+_COND = _c("condition", "string", "", "condition (mapping) id: ms, noah, ae_loss, scl or another "
+                                      "id of the protocol")
+_POS = _c("position", "integer", "", "place of the condition in the participant's order (1 = first)")
+_TRIAL = _c("trial_index", "integer", "", "trial number within the condition (1-based, protocol "
+                                          "order: training trials first)")
+_ATTEMPT = _c("attempt", "integer", "", "attempt at this trial (2 = repeated after an interruption)")
+
+PARTICIPANTS: tuple[Column, ...] = (
+    _PID,
+    _c("enrolment_index", "integer", "", "0 for the first participant enrolled"),
+    _c("status", "string", "", "enrolled, active, completed or withdrawn"),
+    _c("withdrawn_at", "datetime", "UTC", "when the participant withdrew (empty otherwise)"),
+    _c("condition_order", "string", "", "condition ids in the order the participant met them, "
+                                        "separated by spaces"),
+    _c("assignment_method", "string", "", "how the order was drawn: latin_square or random"),
+    _c("latin_square_row", "integer", "", "row of the Latin square (latin_square only)"),
+    _c("assignment_seed", "integer", "", "seed of the random order (random only)"),
+)
+
+TRIALS: tuple[Column, ...] = (
+    _PID, _COND, _POS, _TRIAL,
+    _c("trial_kind", "string", "", "training or test"),
+    _c("duration_s", "number", "s", "how long the trial ran"),
+    _c("resets", "integer", "count", "times the participant reset the robot to its start pose"),
+    _c("grab", "boolean", "", "the cup was grabbed"),
+    _c("pour", "boolean", "", "the contents were poured into the container"),
+    _c("dispose", "boolean", "", "the cup was thrown into the bin"),
+    _c("outcome", "string", "", "final outcome: the experimenter's override if any, else the "
+                                "automatic one; full, no_pour, partial or none"),
+    _c("status", "string", "", "completed, interrupted (server stopped), aborted (withdrawal) or "
+                               "running; the analysis uses completed trials only"),
+    _ATTEMPT,
+    _c("step_id", "string", "", "protocol step of the trial (c2.trial3 = position 2, trial 3)"),
+    _c("gripper_toggles", "integer", "count", "times the gripper was opened or closed"),
+    _c("grab_s", "number", "s", "time from the trial's start to the grab (empty: not achieved)"),
+    _c("pour_s", "number", "s", "time from the trial's start to the pour (empty: not achieved)"),
+    _c("dispose_s", "number", "s", "time from the trial's start to the disposal (empty: not "
+                                   "achieved)"),
+    _c("outcome_automatic", "string", "", "the outcome the subtask detectors gave"),
+    _c("outcome_overridden", "boolean", "", "an experimenter corrected the outcome"),
+    _c("override_note", "string", "", "the experimenter's reason for the correction (free text)"),
+    _c("started_at", "datetime", "UTC", "when the trial started"),
+)
+
+QUESTIONNAIRE: tuple[Column, ...] = (
+    _PID, _COND, _POS,
+    _c("instrument", "string", "", "nasa_tlx or likert"),
+    _c("item", "string", "", "nasa_tlx: mental, physical, temporal, performance, effort, "
+                             "frustration; likert: intuitive, precise, smoothness, undo, control"),
+    _c("value", "number", "points", "the rating: nasa_tlx 0-100 (high = more workload; for "
+                                    "performance, high = failure), likert 1-7 (7 = strongly "
+                                    "agree)"),
+)
+
+EVENTS: tuple[Column, ...] = (
+    _PID,
+    _c("time", "datetime", "UTC", "when it happened"),
+    _c("kind", "string", "", "what happened (session, reset, trial_interrupted, outcome_override, "
+                             "withdrawn, ...)"),
+    _c("condition", "string", "", "condition of the event's trial (empty: not about a trial)"),
+    _c("position", "integer", "", "position of that condition"),
+    _c("trial_index", "integer", "", "trial number of the event's trial"),
+    _c("attempt", "integer", "", "attempt of the event's trial"),
+    _c("payload", "json", "", "details of the event; names of experimenters and network "
+                              "addresses are removed"),
+)
+
+#: the value columns of a sample, in the order the database stores them
+SAMPLE_VALUES: tuple[Column, ...] = (
+    _c("t", "number", "s", "time since the trial started"),
+    _c("stick_x", "number", "1", "stick x axis, -1 to 1"),
+    _c("stick_y", "number", "1", "stick y axis, -1 to 1"),
+    _c("buttons", "integer", "bit mask", "buttons pressed"),
+    *(_c(f"q{i}", "number", "rad", f"position of joint {i}") for i in range(1, 8)),
+    *(_c(f"qd_cmd{i}", "number", "rad/s", f"commanded velocity of joint {i}") for i in range(1, 8)),
+    *(_c(f"ee_{a}", "number", "m", f"end-effector position {a}, world frame") for a in "xyz"),
+    *(_c(f"ee_q{a}", "number", "1", f"end-effector orientation, unit quaternion component {a}")
+      for a in "wxyz"),
+    *(_c(f"cup_{a}", "number", "m", f"cup position {a}, world frame") for a in "xyz"),
+    *(_c(f"cup_q{a}", "number", "1", f"cup orientation, unit quaternion component {a}")
+      for a in "wxyz"),
+    _c("flags", "integer", "bit mask", "flags of the control loop (input stale, page hidden, ...)"),
+)
+SAMPLE_VALUE_NAMES: tuple[str, ...] = tuple(c.name for c in SAMPLE_VALUES)
+
+SAMPLE_KEYS: tuple[Column, ...] = (
+    _PID, _COND, _POS, _TRIAL, _ATTEMPT,
+    _c("seq", "integer", "", "number of the sample within its trial (0, 1, 2, ... at 60 Hz)"),
+)
+
+
+def sample_columns(value_names: Sequence[str] = SAMPLE_VALUE_NAMES) -> tuple[Column, ...]:
+    """The columns of ``samples.csv`` for these value columns (undocumented ones say so)."""
+    known = {c.name: c for c in SAMPLE_VALUES}
+    values = tuple(known.get(n, _c(n, "number", "", "(not documented)")) for n in value_names)
+    return SAMPLE_KEYS + values
+
+
+#: the tidy files and their columns (samples.csv: :func:`sample_columns`)
+TABLES: dict[str, tuple[Column, ...]] = {
+    "participants": PARTICIPANTS,
+    "trials": TRIALS,
+    "questionnaire": QUESTIONNAIRE,
+    "events": EVENTS,
+    "samples": sample_columns(),
+}
+
+
+def names(columns: Iterable[Column]) -> list[str]:
+    """The column names."""
+    return [c.name for c in columns]
+
+
+def write_codebook(folder: str | Path, tables: dict[str, tuple[Column, ...]] | None = None) -> Path:
+    """Write ``codebook.csv`` (file, column, type, unit, meaning) into ``folder``; returns its path."""
+    path = Path(folder) / "codebook.csv"
+    with path.open("w", newline="", encoding="utf-8") as fh:
+        writer = csv.writer(fh)
+        writer.writerow(["file", "column", "type", "unit", "meaning"])
+        for file, columns in (tables or TABLES).items():
+            for c in columns:
+                writer.writerow([f"{file}.csv", c.name, c.type, c.unit, c.meaning])
+    return path

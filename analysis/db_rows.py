@@ -1,0 +1,201 @@
+"""The rows of the tidy tables, read from a teleop-study database (one dict per row).
+
+Shared by the export (which writes them) and by ``analyze --db`` (which parses
+them exactly as it parses the CSV files), so the two give the same numbers.
+Participants who withdrew contribute their ``participants`` row only, unless
+``include_withdrawn``.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass
+from typing import Any
+
+from sqlalchemy import Connection, func, select
+
+from analysis.db import (
+    ASSIGNMENTS, CONDITION_RUNS, EVENTS, PARTICIPANTS, QUESTIONNAIRES, TRIALS, StudyDatabase,
+)
+from study_protocol import INSTRUMENTS
+
+#: payload keys that could identify a person (experimenter names, addresses, tokens)
+IDENTIFYING_KEYS = frozenset({
+    "by", "token", "token_hash", "client", "ip", "remote_addr", "address", "user_agent",
+    "username", "user", "admin", "email",
+})
+
+Row = dict[str, Any]
+#: (participant code, condition, position, trial_index, attempt) of a trial
+TrialKey = tuple[str, str, int, int, int]
+
+
+@dataclass(frozen=True)
+class StudyScope:
+    """Which participants of the study the rows cover."""
+
+    database: StudyDatabase
+    include_withdrawn: bool = False
+
+    def participant_filter(self):  # a SQL condition on PARTICIPANTS
+        condition = PARTICIPANTS.c.study_id == self.database.study_id
+        if not self.include_withdrawn:
+            condition = condition & (PARTICIPANTS.c.status != "withdrawn")
+        return condition
+
+
+def participant_rows(connection: Connection, scope: StudyScope) -> Iterator[Row]:
+    """Every participant of the study (withdrawn ones too: their status says so)."""
+    query = (select(PARTICIPANTS, ASSIGNMENTS.c.condition_order, ASSIGNMENTS.c.method,
+                    ASSIGNMENTS.c.latin_square_row, ASSIGNMENTS.c.seed)
+             .select_from(PARTICIPANTS.outerjoin(
+                 ASSIGNMENTS, ASSIGNMENTS.c.participant_id == PARTICIPANTS.c.id))
+             .where(PARTICIPANTS.c.study_id == scope.database.study_id)
+             .order_by(PARTICIPANTS.c.enrolment_index))
+    for r in connection.execute(query).mappings():
+        order = _json(r["condition_order"]) or []
+        yield {"participant_id": r["code"], "enrolment_index": r["enrolment_index"],
+               "status": r["status"], "withdrawn_at": r["withdrawn_at"],
+               "condition_order": " ".join(str(c) for c in order),
+               "assignment_method": r["method"], "latin_square_row": r["latin_square_row"],
+               "assignment_seed": r["seed"]}
+
+
+def _trial_query(scope: StudyScope):
+    return (select(TRIALS, CONDITION_RUNS.c.condition_id, CONDITION_RUNS.c.position,
+                   PARTICIPANTS.c.code)
+            .select_from(TRIALS.join(CONDITION_RUNS, CONDITION_RUNS.c.id == TRIALS.c.condition_run_id)
+                         .join(PARTICIPANTS, PARTICIPANTS.c.id == CONDITION_RUNS.c.participant_id))
+            .where(scope.participant_filter())
+            .order_by(PARTICIPANTS.c.enrolment_index, CONDITION_RUNS.c.position,
+                      TRIALS.c.trial_index, TRIALS.c.attempt, TRIALS.c.id))
+
+
+def trial_rows(connection: Connection, scope: StudyScope) -> Iterator[Row]:
+    """Every trial, whatever its status (the ``status`` column says which were completed)."""
+    for r in connection.execute(_trial_query(scope)).mappings():
+        final = r["override_outcome"] if r["override_outcome"] is not None else r["outcome"]
+        yield {"participant_id": r["code"], "condition": r["condition_id"],
+               "position": r["position"], "trial_index": r["trial_index"],
+               "trial_kind": r["kind"], "duration_s": r["duration_s"], "resets": r["resets"],
+               "grab": r["grab_s"] is not None, "pour": r["pour_s"] is not None,
+               "dispose": r["dispose_s"] is not None, "outcome": final, "status": r["status"],
+               "attempt": r["attempt"], "step_id": r["step_id"],
+               "gripper_toggles": r["gripper_toggles"], "grab_s": r["grab_s"],
+               "pour_s": r["pour_s"], "dispose_s": r["dispose_s"],
+               "outcome_automatic": r["outcome"],
+               "outcome_overridden": r["override_outcome"] is not None,
+               "override_note": r["override_note"], "started_at": r["started_at"]}
+
+
+def trial_keys(connection: Connection, scope: StudyScope) -> dict[int, TrialKey]:
+    """trial id -> (participant code, condition, position, trial_index, attempt)."""
+    return {r["id"]: (r["code"], r["condition_id"], r["position"], r["trial_index"], r["attempt"])
+            for r in connection.execute(_trial_query(scope)).mappings()}
+
+
+def questionnaire_rows(connection: Connection, scope: StudyScope) -> Iterator[Row]:
+    """One row per item answered, in the instrument's item order."""
+    query = (select(QUESTIONNAIRES, CONDITION_RUNS.c.position, PARTICIPANTS.c.code)
+             .select_from(QUESTIONNAIRES.join(
+                 CONDITION_RUNS, (CONDITION_RUNS.c.participant_id == QUESTIONNAIRES.c.participant_id)
+                 & (CONDITION_RUNS.c.condition_id == QUESTIONNAIRES.c.condition_id))
+                 .join(PARTICIPANTS, PARTICIPANTS.c.id == QUESTIONNAIRES.c.participant_id))
+             .where(scope.participant_filter())
+             .order_by(PARTICIPANTS.c.enrolment_index, CONDITION_RUNS.c.position,
+                       QUESTIONNAIRES.c.instrument, QUESTIONNAIRES.c.id))
+    for r in connection.execute(query).mappings():
+        answers = _json(r["answers"]) or {}
+        if not isinstance(answers, Mapping):
+            answers = {"": answers}  # the parser reports it
+        for item in _item_order(r["instrument"], answers):
+            yield {"participant_id": r["code"], "condition": r["condition_id"],
+                   "position": r["position"], "instrument": r["instrument"], "item": item,
+                   "value": answers[item]}
+
+
+def _item_order(instrument: str, answers: Mapping[str, Any]) -> list[str]:
+    known = INSTRUMENTS[instrument].item_ids if instrument in INSTRUMENTS else ()
+    return [i for i in known if i in answers] + [i for i in answers if i not in known]
+
+
+def event_rows(connection: Connection, scope: StudyScope) -> Iterator[Row]:
+    """The participants' event logs in time order, identifying payload keys removed."""
+    keys = trial_keys(connection, scope)
+    query = (select(EVENTS, PARTICIPANTS.c.code)
+             .select_from(EVENTS.join(PARTICIPANTS, PARTICIPANTS.c.id == EVENTS.c.participant_id))
+             .where(scope.participant_filter())
+             .order_by(PARTICIPANTS.c.enrolment_index, EVENTS.c.time, EVENTS.c.id))
+    for r in connection.execute(query).mappings():
+        key = keys.get(r["trial_id"]) if r["trial_id"] is not None else None
+        yield {"participant_id": r["code"], "time": r["time"], "kind": r["kind"],
+               "condition": key[1] if key else None, "position": key[2] if key else None,
+               "trial_index": key[3] if key else None, "attempt": key[4] if key else None,
+               "payload": json.dumps(scrub(_json(r["payload"]) or {}), sort_keys=True)}
+
+
+def scrub(value: Any) -> Any:
+    """``value`` without the keys of :data:`IDENTIFYING_KEYS`, at any depth."""
+    if isinstance(value, Mapping):
+        return {k: scrub(v) for k, v in value.items() if str(k).lower() not in IDENTIFYING_KEYS}
+    if isinstance(value, list):
+        return [scrub(v) for v in value]
+    return value
+
+
+def sample_value_names(scope: StudyScope) -> list[str]:
+    """The value columns of the samples table, in the database's order."""
+    return [c.name for c in scope.database.samples_table().columns
+            if c.name not in ("trial_id", "seq")]
+
+
+def count_samples(connection: Connection, scope: StudyScope) -> int:
+    """How many samples :func:`sample_rows` will give."""
+    samples = scope.database.samples_table()
+    query = (select(func.count()).select_from(samples.join(TRIALS, TRIALS.c.id == samples.c.trial_id)
+                                              .join(CONDITION_RUNS,
+                                                    CONDITION_RUNS.c.id == TRIALS.c.condition_run_id)
+                                              .join(PARTICIPANTS, PARTICIPANTS.c.id
+                                                    == CONDITION_RUNS.c.participant_id))
+             .where(scope.participant_filter()))
+    return int(connection.scalar(query) or 0)
+
+
+def sample_rows(connection: Connection, scope: StudyScope, *, columns: list[str] | None = None,
+                every: int = 1, batch_size: int = 5000) -> Iterator[Row]:
+    """Stream samples by trial then seq, ``batch_size`` rows at a time (a server-side cursor
+    on PostgreSQL): a study's samples are never all in memory.
+
+    columns: value columns to read (default all); every: keep samples whose seq is a
+    multiple of it (downsampling in the database).
+    """
+    keys = trial_keys(connection, scope)
+    samples = scope.database.samples_table()
+    wanted = columns if columns is not None else sample_value_names(scope)
+    query = (select(samples.c.trial_id, samples.c.seq, *(samples.c[n] for n in wanted))
+             .select_from(samples.join(TRIALS, TRIALS.c.id == samples.c.trial_id)
+                          .join(CONDITION_RUNS, CONDITION_RUNS.c.id == TRIALS.c.condition_run_id)
+                          .join(PARTICIPANTS, PARTICIPANTS.c.id == CONDITION_RUNS.c.participant_id))
+             .where(scope.participant_filter())
+             .order_by(samples.c.trial_id, samples.c.seq))
+    if every > 1:
+        query = query.where(samples.c.seq % every == 0)
+    result = connection.execution_options(stream_results=True, yield_per=batch_size).execute(query)
+    for r in result.mappings():
+        code, condition, position, trial_index, attempt = keys[r["trial_id"]]
+        row: Row = {"participant_id": code, "condition": condition, "position": position,
+                    "trial_index": trial_index, "attempt": attempt, "seq": r["seq"]}
+        for n in wanted:
+            row[n] = r[n]
+        yield row
+
+
+def _json(value: Any) -> Any:
+    """A JSON column's value (SQLite may hand it over as text)."""
+    if isinstance(value, str | bytes):
+        try:
+            return json.loads(value)
+        except ValueError:
+            return value
+    return value
