@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 from app.config import Settings
 from app.db import Database
 from app.services.conditions import StudyConditions
+from app.services.demos import DemoSession, DemoStore
 from app.services.flow import Flow
+from app.services.jobs import TrainingJobs
 
 if TYPE_CHECKING:
     from app.services.live import LiveHub
@@ -22,3 +24,6 @@ class ServerContext:
     conditions: StudyConditions
     live: "LiveHub"
     study_id: int  # the study new participants join by default
+    demo_store: DemoStore
+    jobs: TrainingJobs = field(default_factory=TrainingJobs)
+    demos: DemoSession | None = None  # the experimenter's recording session, opened on demand

@@ -21,6 +21,7 @@ from app.context import ServerContext
 from app.db import Database
 from app.db.migrate import upgrade
 from app.services.conditions import StudyConditions
+from app.services.demos import DemoStore
 from app.services.flow import Flow
 from app.services.live import LiveHub
 from app.startup import ensure_admin_account, ensure_default_study, recover
@@ -38,7 +39,8 @@ def build_context(settings: Settings) -> ServerContext:
     with db.session() as s:
         conditions.check(flow.protocols.get(s, study_id))
     return ServerContext(settings=settings, db=db, flow=flow, conditions=conditions,
-                         live=LiveHub(db, flow, conditions), study_id=study_id)
+                         live=LiveHub(db, flow, conditions), study_id=study_id,
+                         demo_store=DemoStore(settings.data_dir / "demos"))
 
 
 def create_app(settings: Settings | None = None) -> FastAPI:

@@ -6,7 +6,8 @@ from fastapi import FastAPI, Request
 from fastapi.responses import JSONResponse
 
 from app import storage
-from app.live.errors import ConditionError
+from app.live.errors import ConditionError, LiveError
+from app.services.demos import DemoError
 from study_protocol import ProtocolError, ResponseError, TransitionError
 
 _STATUS: list[tuple[type[Exception], int]] = [
@@ -20,6 +21,8 @@ _STATUS: list[tuple[type[Exception], int]] = [
     (ResponseError, 422),
     (ProtocolError, 422),
     (ConditionError, 503),
+    (LiveError, 409),
+    (DemoError, 422),
 ]
 
 
@@ -37,5 +40,5 @@ def install_error_handlers(app: FastAPI) -> None:
             body["problems"] = [{"item": item, "message": msg} for item, msg in exc.problems]
         return JSONResponse(body, status_code=status_of(exc))
 
-    for kind in (storage.StorageError, ProtocolError, ConditionError):
+    for kind in (storage.StorageError, ProtocolError, LiveError, DemoError):
         app.add_exception_handler(kind, handle)

@@ -343,7 +343,8 @@ class SessionRuntime:
         return {"trial_id": trial_id, "t": t, "stick_x": float(stick[0]), "stick_y": float(stick[1]),
                 "buttons": buttons, "q": w.joint_positions(), "qdot_cmd": qdot.copy(),
                 "ee_pos": d.site_xpos[w.ee_site].copy(), "ee_quat": quat,
-                "cup_pos": d.xpos[self._cup].copy(), "cup_quat": d.xquat[self._cup].copy(), "flags": flags}
+                "cup_pos": d.xpos[self._cup].copy(), "cup_quat": d.xquat[self._cup].copy(), "flags": flags,
+                "gripper_m": w.gripper_opening()}
 
     def _end(self, reason: EndReason, now: float) -> None:
         trial, self._trial = self._trial, None

@@ -13,6 +13,7 @@ A sample is one control step of a running trial, a dict::
     ee_quat   (4,) float  end-effector orientation (w, x, y, z)
     cup_pos   (3,) float  cup position [m];  cup_quat (4,) (w, x, y, z)
     flags     int         bit0 the arm is resetting, bit1 gripper closed, bit2 input stale or page hidden
+    gripper_m float       finger opening [m] (demonstration recordings keep it)
 
 The arrays are fresh each step (the sink may keep them). ``append`` is called from
 the loop thread at 60 Hz: it must not block (no I/O).

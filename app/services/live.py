@@ -14,6 +14,7 @@ import logging
 import queue
 import secrets
 import threading
+from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from datetime import datetime, timezone
 from typing import Any
@@ -45,6 +46,7 @@ class LiveHub:
         self._keys: dict[int, str] = {}  # participant id -> live key
         self._owner: dict[str, int] = {}  # live key -> participant id
         self._trial: dict[int, int] = {}  # participant id -> running trial id
+        self.builders: dict[str, Callable[[], SessionRuntime]] = {}  # keys of non-participant sessions
         self._lock = threading.Lock()
         self._events: queue.SimpleQueue[tuple[int, storage.NewEvent] | None] = queue.SimpleQueue()
         self._event_thread = threading.Thread(target=self._write_events, name="live-events", daemon=True)
@@ -53,6 +55,9 @@ class LiveHub:
 
     # --- runtimes -------------------------------------------------------------------------
     def _build(self, key: str) -> SessionRuntime:
+        special = self.builders.get(key)
+        if special is not None:
+            return special()
         pid = self._owner[key]
         return SessionRuntime(
             sink=SampleWriterSink(self.samples),
