@@ -63,6 +63,7 @@ class Settings(BaseSettings):
     data_dir: Path = Path("teleop-study-data")
     map_root: Path = PROJECT_ROOT
     protocol: str = Field("default", min_length=1)  # a bundled protocol name or a YAML file
+    database_wait_s: float = Field(30.0, ge=0)  # how long the start waits for the database to answer
 
     @property
     def is_development(self) -> bool:

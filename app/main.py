@@ -8,6 +8,8 @@ session and writes what is buffered.
 
 from __future__ import annotations
 
+import sys
+import time
 from contextlib import asynccontextmanager
 
 from fastapi import FastAPI
@@ -21,15 +23,31 @@ from app.context import ServerContext
 from app.db import Database
 from app.db.migrate import upgrade
 from app.services.conditions import StudyConditions
+from app.storage.errors import MigrationError
 from app.services.demos import DemoStore
 from app.services.flow import Flow
 from app.services.live import LiveHub
 from app.startup import ensure_admin_account, ensure_default_study, recover
 
 
+def migrate_when_reachable(url: str, wait_s: float) -> None:
+    """Apply the migrations, waiting up to ``wait_s`` for the database to answer (a
+    container may start before its database does)."""
+    deadline = time.monotonic() + wait_s
+    while True:
+        try:
+            upgrade(url)
+            return
+        except MigrationError as exc:
+            if time.monotonic() >= deadline or "connect" not in str(exc).lower():
+                raise
+            print(f"teleop-study: waiting for the database ({exc})", file=sys.stderr, flush=True)
+            time.sleep(1.0)
+
+
 def build_context(settings: Settings) -> ServerContext:
     """Everything the server holds, ready to serve."""
-    upgrade(settings.database_url)
+    migrate_when_reachable(settings.database_url, settings.database_wait_s)
     db = Database(settings.database_url)
     flow = Flow()
     recover(db, flow)
