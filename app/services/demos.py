@@ -10,6 +10,7 @@ tables. One recorder per server: demonstrations are made by one person at a time
 from __future__ import annotations
 
 import re
+import secrets
 import threading
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -106,7 +107,7 @@ class DemoSession:
         self._ended = threading.Condition()
         self._recording_id = 0
         self._condition = Condition.mode_switching()
-        self.key = "demo" + __import__("secrets").token_hex(14)
+        self.key = "demo" + secrets.token_hex(14)
         live.builders[self.key] = lambda: SessionRuntime(sink=self.sink, on_trial_end=self._on_end,
                                                           controllers=live.conditions.factory, name="demo")
 

@@ -4,27 +4,29 @@ from __future__ import annotations
 
 import json
 import time
+from pathlib import Path
 
 import pytest
+from fastapi.testclient import TestClient
 
+from app.config import load_settings
+from app.main import create_app
 from app.sim.demo_file import read_demo_file
 from models import load_map
 from tests.app.server.test_access import ADMIN_PASSWORD, login
-from app.config import load_settings
-from app.main import create_app
-from fastapi.testclient import TestClient
+
+REPO_MAPS = Path(__file__).resolve().parents[3] / "maps"
 
 pytestmark = pytest.mark.slow
 
 
 @pytest.fixture
 def lab(tmp_path):
-    (tmp_path / "maps").symlink_to((__import__("pathlib").Path(__file__).resolve().parents[3] / "maps"))
     settings = load_settings(database_url=f"sqlite:///{tmp_path / 'study.db'}", admin_password=ADMIN_PASSWORD,
                              protocol="short", data_dir=tmp_path / "data", map_root=tmp_path / "lab")
     (tmp_path / "lab" / "maps").mkdir(parents=True)
     for name in ("noah", "ae_loss", "scl"):  # the study's maps, for the start-up check
-        (tmp_path / "lab" / "maps" / name).symlink_to(tmp_path / "maps" / name)
+        (tmp_path / "lab" / "maps" / name).symlink_to(REPO_MAPS / name)
     with TestClient(create_app(settings)) as client:
         login(client)
         yield client, tmp_path
