@@ -84,6 +84,28 @@ def physics(scene: SceneConfig, steps: int) -> dict:
     return out
 
 
+def physics_in_use(seed: int = 0) -> dict:
+    """Control steps while the scripted demonstrator grabs, carries, pours and drops the cup:
+    the contents are awake and moving (at rest they sleep, and cost nothing)."""
+    from app.sim.demonstrator import Demonstrator
+
+    world = World()
+    step, times = world.step, []
+
+    def timed(qdot: np.ndarray) -> None:
+        t0 = time.perf_counter()
+        step(qdot)
+        times.append(time.perf_counter() - t0)
+
+    world.step = timed  # type: ignore[method-assign]
+    Demonstrator(world).run(seed)
+    out = {"steps": len(times), **_ms(times)}
+    out["rtf_p50"] = world.dt * 1e3 / out["p50_ms"]
+    out["rtf_p99"] = world.dt * 1e3 / out["p99_ms"]
+    out["rtf_mean"] = world.dt * 1e3 / out["mean_ms"]
+    return out
+
+
 def study_maps() -> dict[str, object]:
     """A deployed map per study variant, trained one epoch on synthetic 7-D data (its speed,
     not its quality, is measured)."""
@@ -177,7 +199,7 @@ def run(physics_steps: int = 600, control_steps: int = 600, stream_seconds: floa
                                                     "noise": scheduler_noise()}}
     full = physics(SceneConfig(), physics_steps)
     empty = physics(SceneConfig(n_spheres=0), physics_steps)
-    result["physics"] = {"with_contents": full, "without_contents": empty}
+    result["physics"] = {"with_contents": full, "without_contents": empty, "in_use": physics_in_use()}
     world = World()
     controllers: dict[str, Controller] = {"mode_switching": ModeSwitching()}
     controllers.update({v: ActionMapControl(m) for v, m in maps().items()})
@@ -185,7 +207,8 @@ def run(physics_steps: int = 600, control_steps: int = 600, stream_seconds: floa
     result["stream"] = stream_to_client(world, stream_seconds)
 
     print(f"{'measure':<42s} {'p50':>10s} {'p99':>10s}  {'target':<14s}")
-    for key, label in (("with_contents", f"physics RTF, {full['spheres']} spheres"),
+    for key, label in (("with_contents", f"physics RTF, {full['spheres']} spheres in the cup"),
+                       ("in_use", "  while the cup is carried and poured"),
                        ("without_contents", "physics RTF, no contents (reference)")):
         r, judged = result["physics"][key], key == "with_contents"
         _row(label, f"{r['rtf_p50']:.1f}x", f"{r['rtf_p99']:.1f}x", ">= 15x (p50)" if judged else "",
