@@ -1,0 +1,125 @@
+"""The HTML pages and their static files (``frontend/``): the participant's page and the
+experimenter's dashboard.
+
+- ``/p/{token}``: the participant's page (one page; its script asks the API where the
+  participant is, so a reload or a new tab picks up there);
+- ``/admin/login`` and the dashboard pages under ``/admin/...``; a dashboard page
+  asked for without a valid login is answered with a redirect to the login, which
+  comes back to the page afterwards (``?next=``);
+- ``/static/...``: the CSS and JavaScript modules (no build step, nothing from
+  elsewhere: the pages work offline).
+
+Pages carry a Content-Security-Policy that allows this origin only, so no page can
+load a script, style, font or frame from another site.
+"""
+
+from __future__ import annotations
+
+import mimetypes
+from pathlib import Path
+from urllib.parse import quote
+
+from fastapi import APIRouter, HTTPException, Request
+from fastapi.responses import FileResponse, RedirectResponse, Response
+
+from app import storage
+from app.api.deps import SessionDep, admin_token
+
+router = APIRouter(include_in_schema=False)
+
+FRONTEND = Path(__file__).resolve().parents[3] / "frontend"
+STATIC = FRONTEND / "static"
+
+CSP = ("default-src 'self'; script-src 'self'; style-src 'self'; img-src 'self' blob: data:; "
+       "connect-src 'self'; frame-src 'self'; frame-ancestors 'self'; base-uri 'none'; "
+       "form-action 'self'; object-src 'none'")
+PAGE_HEADERS = {"Cache-Control": "no-store", "X-Content-Type-Options": "nosniff",
+                "Referrer-Policy": "no-referrer", "Content-Security-Policy": CSP}
+STATIC_HEADERS = {"Cache-Control": "no-cache", "X-Content-Type-Options": "nosniff"}
+
+#: dashboard path -> page file under frontend/admin/
+DASHBOARD = {
+    "studies": "studies.html",
+    "live": "live.html",
+    "demonstrations": "demonstrations.html",
+    "data": "data.html",
+}
+
+
+def page(name: str) -> FileResponse:
+    path = FRONTEND / name
+    if not path.is_file():
+        raise HTTPException(500, f"the page {name} is missing from frontend/")
+    return FileResponse(path, media_type="text/html; charset=utf-8", headers=PAGE_HEADERS)
+
+
+def logged_in(request: Request, db) -> bool:
+    token = admin_token(request)
+    if token is None:
+        return False
+    try:
+        storage.admin_by_session_token(db, token=token)
+    except storage.InvalidTokenError:
+        return False
+    return True
+
+
+def dashboard_page(request: Request, db, name: str) -> Response:
+    """The page, or a redirect to the login that comes back here."""
+    if not logged_in(request, db):
+        target = request.url.path + (f"?{request.url.query}" if request.url.query else "")
+        return RedirectResponse(f"/admin/login?next={quote(target, safe='')}", status_code=303,
+                                headers={"Cache-Control": "no-store"})
+    return page(f"admin/{name}")
+
+
+@router.get("/")
+def home() -> RedirectResponse:
+    return RedirectResponse("/admin/", status_code=307)
+
+
+@router.get("/p/{token}")
+def participant_page(token: str) -> FileResponse:
+    """The participant's page; whether the link is valid, its script learns from the API."""
+    return page("participant.html")
+
+
+@router.get("/admin")
+@router.get("/admin/")
+def admin_home() -> RedirectResponse:
+    return RedirectResponse("/admin/studies", status_code=307)
+
+
+@router.get("/admin/login")
+def login_page() -> FileResponse:
+    return page("admin/login.html")
+
+
+@router.get("/admin/studies/{study_id}")
+def study_page(study_id: int, request: Request, db: SessionDep) -> Response:
+    return dashboard_page(request, db, "study.html")
+
+
+@router.get("/admin/participants/{participant_id}")
+def participant_detail_page(participant_id: int, request: Request, db: SessionDep) -> Response:
+    return dashboard_page(request, db, "participant.html")
+
+
+@router.get("/admin/{name}")
+def dashboard(name: str, request: Request, db: SessionDep) -> Response:
+    if name not in DASHBOARD:
+        raise HTTPException(404, f"no dashboard page {name!r}")
+    return dashboard_page(request, db, DASHBOARD[name])
+
+
+@router.get("/static/{asset:path}")
+def static(asset: str) -> FileResponse:
+    """A file of ``frontend/static`` (CSS, JavaScript modules, images)."""
+    root = STATIC.resolve()
+    path = (root / asset).resolve()
+    if not path.is_relative_to(root) or not path.is_file():
+        raise HTTPException(404, f"no such file: /static/{asset}")
+    media_type = {".js": "text/javascript; charset=utf-8", ".mjs": "text/javascript; charset=utf-8",
+                  ".css": "text/css; charset=utf-8", ".svg": "image/svg+xml"}.get(
+        path.suffix, mimetypes.guess_type(path.name)[0] or "application/octet-stream")
+    return FileResponse(path, media_type=media_type, headers=STATIC_HEADERS)

@@ -1,0 +1,139 @@
+// One participant: assignment, where they are, the live session (with trial controls and a
+// second 3-D view), their trials with outcomes (override with a note), and withdrawal.
+
+import { h, replace, announce } from "../dom.js";
+import { adminApi, startPage, seconds, subtasksText, when, labelsOf } from "./common.js";
+import { trialControls } from "./trial-control.js";
+
+const pid = Number(location.pathname.split("/").filter(Boolean).pop());
+const OUTCOMES = [["full", "full success"], ["no_pour", "all but the pour"], ["partial", "partial"], ["none", "none"]];
+let participant = null;
+let labels = {};
+let controls = null;
+let trialsSignature = "";
+let viewOpen = false;
+
+async function loadParticipant() {
+  participant = await adminApi("GET", `/api/admin/participants/${pid}`);
+  document.getElementById("participant-title").textContent = `Participant ${participant.code}`;
+  document.title = `${participant.code} · teleop-study`;
+  const order = participant.condition_order.map((id) => `${id} (${labels[id] || "?"})`).join(" → ");
+  replace(document.getElementById("participant-info"), h("dl", { class: "card" },
+    h("dt", {}, "Status"), h("dd", { id: "p-status" }, `${participant.status} (session ${participant.session_status})`),
+    h("dt", {}, "Step now"), h("dd", { id: "p-step" }, participant.step || "–"),
+    h("dt", {}, "Condition order"), h("dd", {}, order),
+    h("dt", {}, "Assignment"), h("dd", {}, `${participant.assignment_method}${participant.latin_square_row !== null ? `, Latin square row ${participant.latin_square_row}` : ""}, enrolment ${participant.enrolment_index}`)));
+  const live = participant.live ? await adminApi("GET", "/api/admin/dashboard/live") : null;
+  renderLive(live ? live.sessions.find((x) => x.participant_id === pid) || null : null);
+}
+
+function renderLive(live) {
+  const panel = document.getElementById("live-panel");
+  if (!live) {
+    controls = null;
+    viewOpen = false;
+    return replace(panel, h("p", {}, "No live session: it starts when the participant opens a trial step."));
+  }
+  if (!controls) {
+    controls = trialControls(pid, participant.code, refresh);
+    const viewButton = h("button", { type: "button", class: "secondary", id: "toggle-view" }, "Show the 3-D view");
+    const viewBox = h("div", { id: "view-box" });
+    viewButton.addEventListener("click", () => {
+      viewOpen = !viewOpen;
+      viewButton.textContent = viewOpen ? "Hide the 3-D view" : "Show the 3-D view";
+      replace(viewBox, viewOpen && live.view ? h("iframe", { class: "admin-view", src: live.view, title: `Live 3-D view of ${participant.code}'s scene` }) : null);
+    });
+    controls.element.append(viewButton);
+    replace(panel, h("p", { id: "live-status", role: "status" }), controls.element, viewBox);
+  }
+  const state = live.running ? (live.paused ? "Trial paused" : "Trial running") : "Connected, no trial running";
+  document.getElementById("live-status").textContent =
+    `${state}. Time left ${live.running ? seconds(live.t_left) : "–"}; ${subtasksText(live.subtasks)}; latency ${live.latency_ms === null ? "–" : `${Math.round(live.latency_ms)} ms`}.`;
+  controls.update({ running: live.running, paused: live.paused, kind: live.session_status === "active" ? live.kind : null });
+}
+
+function overrideForm(t) {
+  const select = h("select", { "aria-label": `Outcome of trial ${t.id}` },
+    OUTCOMES.map(([v, text]) => h("option", { value: v, selected: (t.override_outcome || t.outcome) === v }, text)));
+  const note = h("input", { type: "text", maxlength: "2000", placeholder: "note", "aria-label": `Note for trial ${t.id}`, value: t.override_note || "" });
+  const form = h("form", { class: "inline" }, select, note, h("button", { type: "submit" }, "Save"));
+  form.addEventListener("submit", async (e) => {
+    e.preventDefault();
+    try {
+      await adminApi("POST", `/api/admin/trials/${t.id}/override`, { outcome: select.value, note: note.value || null });
+      announce(`Trial ${t.id}: outcome set to ${select.value}.`);
+      trialsSignature = "";
+      await loadTrials();
+    } catch (err) {
+      document.getElementById("trials-error").textContent = `Could not save the outcome of trial ${t.id}: ${err.message}`;
+    }
+  });
+  return form;
+}
+
+async function loadTrials() {
+  const trials = await adminApi("GET", `/api/admin/participants/${pid}/trials`);
+  const sig = JSON.stringify(trials.map((t) => [t.id, t.status, t.outcome, t.override_outcome, t.override_note]));
+  if (sig === trialsSignature) return;
+  trialsSignature = sig;
+  const box = document.getElementById("trials");
+  if (!trials.length) return replace(box, h("p", {}, "No trial yet."));
+  replace(box, h("table", { id: "trials-table" },
+    h("caption", { class: "visually-hidden" }, "Trials"),
+    h("thead", {}, h("tr", {}, ["Trial", "Condition", "Kind", "Status", "Started", "Duration", "Resets", "Grab / pour / dispose", "Outcome", "Override"].map((c) => h("th", { scope: "col" }, c)))),
+    h("tbody", {}, trials.map((t) => h("tr", {},
+      h("td", {}, `${t.id} (${t.step_id}${t.attempt > 1 ? `, attempt ${t.attempt}` : ""})`),
+      h("td", {}, `${t.condition_id} (${labels[t.condition_id] || "?"}), position ${t.position}`),
+      h("td", {}, `${t.kind} ${t.trial_index}`),
+      h("td", {}, t.status),
+      h("td", {}, when(t.started_at)),
+      h("td", { class: "num" }, t.duration_s === null ? "–" : `${t.duration_s.toFixed(1)} s`),
+      h("td", { class: "num" }, String(t.resets)),
+      h("td", {}, subtasksText({ grab: t.grab_s, pour: t.pour_s, dispose: t.dispose_s })),
+      h("td", {}, t.override_outcome ? `${t.override_outcome} (set by ${t.override_by}; automatic: ${t.outcome || "–"})` : (t.outcome || "–")),
+      h("td", {}, t.status === "running" ? "–" : overrideForm(t)))))));
+}
+
+async function refresh() {
+  try {
+    await loadParticipant();
+    await loadTrials();
+  } catch (err) {
+    document.getElementById("trials-error").textContent = `Could not refresh: ${err.message}`;
+  }
+}
+
+document.getElementById("withdraw-form").addEventListener("submit", async (e) => {
+  e.preventDefault();
+  if (!confirm(`Withdraw ${participant ? participant.code : "this participant"} from the study?`)) return;
+  const error = document.getElementById("withdraw-error");
+  try {
+    await adminApi("POST", `/api/admin/participants/${pid}/withdraw`, { reason: document.getElementById("withdraw-reason").value || null });
+    announce("The participant is withdrawn.");
+    error.textContent = "";
+    await refresh();
+  } catch (err) {
+    error.textContent = `Could not withdraw: ${err.message}`;
+  }
+});
+
+startPage().then(async () => {
+  const studies = await adminApi("GET", "/api/admin/studies");
+  const study = await studyOf(studies);
+  if (study) {
+    labels = labelsOf(study);
+    const back = document.getElementById("back-link");
+    back.href = `/admin/studies/${study.id}`;
+    back.textContent = `← ${study.name}`;
+  }
+  await refresh();
+  setInterval(refresh, 2000);
+});
+
+async function studyOf(studies) {
+  for (const s of studies) {
+    const list = await adminApi("GET", `/api/admin/studies/${s.id}/participants`);
+    if (list.some((p) => p.id === pid)) return s;
+  }
+  return null;
+}

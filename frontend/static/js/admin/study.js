@@ -1,0 +1,101 @@
+// One study: enrol participants (their link, copyable, and a QR code, shown once) and the
+// participants with their assignment and where they are.
+
+import { h, replace, announce } from "../dom.js";
+import { adminApi, startPage, labelsOf, copyText } from "./common.js";
+
+const studyId = Number(location.pathname.split("/").filter(Boolean).pop());
+let labels = {};
+let signature = "";
+
+function order(ids) {
+  return ids.map((id) => `${id} (${labels[id] || "?"})`).join(" → ");
+}
+
+async function loadStudy() {
+  const studies = await adminApi("GET", "/api/admin/studies");
+  const study = studies.find((s) => s.id === studyId);
+  if (!study) {
+    replace(document.getElementById("study-info"), h("p", { class: "error" }, `There is no study ${studyId}.`));
+    return null;
+  }
+  labels = labelsOf(study);
+  document.getElementById("study-title").textContent = study.name;
+  document.title = `${study.name} · teleop-study`;
+  replace(document.getElementById("study-info"),
+    h("p", {}, `Protocol “${study.protocol_name}”. Conditions: ${study.conditions.map((c) => `${c.id} shown as “${c.label}”`).join(", ")}.`));
+  return study;
+}
+
+async function loadParticipants() {
+  const list = await adminApi("GET", `/api/admin/studies/${studyId}/participants`);
+  const sig = JSON.stringify(list.map((p) => [p.id, p.status, p.step, p.session_status, Boolean(p.live), p.live && p.live.running]));
+  if (sig === signature) return;
+  signature = sig;
+  const box = document.getElementById("participants");
+  if (!list.length) return replace(box, h("p", {}, "Nobody is enrolled yet."));
+  replace(box, h("table", {},
+    h("caption", { class: "visually-hidden" }, "Participants of this study"),
+    h("thead", {}, h("tr", {}, ["Code", "Status", "Step now", "Condition order", "Assignment", "Live"].map((t) => h("th", { scope: "col" }, t)))),
+    h("tbody", {}, list.map((p) => h("tr", {},
+      h("td", {}, h("a", { href: `/admin/participants/${p.id}` }, p.code)),
+      h("td", {}, `${p.status} (${p.session_status})`),
+      h("td", {}, p.step || "–"),
+      h("td", {}, order(p.condition_order)),
+      h("td", {}, p.assignment_method + (p.latin_square_row !== null ? `, row ${p.latin_square_row}` : "")),
+      h("td", {}, p.live ? (p.live.running ? (p.live.paused ? "trial paused" : "trial running") : "connected") : "–"))))));
+}
+
+async function showEnrolled(body) {
+  const section = document.getElementById("enrolled");
+  const input = h("input", { type: "text", readonly: true, value: body.link, id: "participant-link", "aria-label": `Link of ${body.code}` });
+  const copied = h("span", { role: "status" });
+  const copy = h("button", { type: "button", class: "secondary" }, "Copy the link");
+  copy.addEventListener("click", async () => {
+    copied.textContent = (await copyText(body.link, input)) ? "Copied." : "Select the link and copy it with Ctrl+C.";
+  });
+  const qr = h("div", { class: "qr" }, "Making the QR code…");
+  replace(section, h("div", { class: "card success", id: "enrolment" },
+    h("h3", {}, `Enrolled ${body.code}`),
+    h("p", {}, `Condition order: ${order(body.condition_order)}.`),
+    h("p", {}, h("strong", {}, "The link is shown only now"), " (only a hash of it is kept). Give it to the participant: copy it, or let them scan the code."),
+    h("div", { class: "link-box" }, input, copy, copied),
+    qr));
+  announce(`Enrolled ${body.code}. The link is shown once.`);
+  try {
+    const response = await fetch("/api/admin/qr", { method: "POST", credentials: "same-origin",
+      headers: { "Content-Type": "application/json" }, body: JSON.stringify({ text: body.link }) });
+    if (!response.ok) throw new Error(`the server answered ${response.status}`);
+    const url = URL.createObjectURL(await response.blob());
+    replace(qr, h("img", { src: url, alt: `QR code of the link of ${body.code}`, id: "participant-qr" }));
+  } catch (err) {
+    replace(qr, `No QR code: ${err.message}`);
+  }
+}
+
+document.getElementById("enrol-form").addEventListener("submit", async (e) => {
+  e.preventDefault();
+  const error = document.getElementById("enrol-error");
+  error.textContent = "";
+  const code = document.getElementById("enrol-code").value.trim();
+  if (code && !/^[A-Za-z0-9_-]+$/.test(code)) {
+    error.textContent = "A code may have letters, digits, - and _ only.";
+    return;
+  }
+  try {
+    const body = await adminApi("POST", `/api/admin/studies/${studyId}/participants`, code ? { code } : {});
+    document.getElementById("enrol-code").value = "";
+    await showEnrolled(body);
+    signature = "";
+    await loadParticipants();
+  } catch (err) {
+    error.textContent = `Could not enrol: ${err.message}`;
+  }
+});
+
+startPage().then(async () => {
+  if (await loadStudy()) {
+    await loadParticipants();
+    setInterval(() => loadParticipants().catch(() => {}), 3000);
+  }
+});

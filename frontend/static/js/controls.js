@@ -1,0 +1,52 @@
+// The participant's input, from the gamepad and the keyboard together, plus the
+// on-screen buttons (Reset, Gripper, Mode): one reading per animation frame.
+
+import { GamepadInput } from "./gamepad.js";
+import { KeyboardInput } from "./keyboard.js";
+
+export class Controls {
+  constructor() {
+    this.gamepad = new GamepadInput();
+    this.keyboard = new KeyboardInput();
+    this.extra = { gripper: 0, mode: 0, reset: 0 };
+  }
+
+  /** Take keys (and count on-screen presses) or not. */
+  set enabled(on) {
+    this.keyboard.enabled = on;
+    if (!on) this.keyboard.clear();
+  }
+
+  get enabled() {
+    return this.keyboard.enabled;
+  }
+
+  /** An on-screen button was pressed (counts like a gamepad button). */
+  press(name) {
+    this.extra[name] += 1;
+  }
+
+  /**
+   * {axes [x, y], source "gamepad" | "keyboard" | null, pad {connected, id, raw, pressed},
+   *  edges {gripper, mode, reset}}. The stick of the pad wins when it is off centre.
+   */
+  read() {
+    const pad = this.gamepad.read();
+    const keys = this.keyboard.read();
+    let axes = [0, 0];
+    let source = null;
+    if (pad.axes[0] !== 0 || pad.axes[1] !== 0) {
+      axes = pad.axes;
+      source = "gamepad";
+    } else if (keys.active) {
+      axes = keys.axes;
+      source = "keyboard";
+    }
+    const edges = {};
+    for (const name of ["gripper", "mode", "reset"]) {
+      edges[name] = pad.edges[name] + keys.edges[name] + this.extra[name];
+    }
+    this.extra = { gripper: 0, mode: 0, reset: 0 };
+    return { axes, source, pad, keys, edges };
+  }
+}

@@ -1,0 +1,141 @@
+"""Browser tests: Playwright (sync API) driving Debian's chromium against a real server.
+
+- ``server``: one ``teleop-study serve`` process (short protocol, SQLite) for the session;
+  each test enrols its own participants;
+- ``browser``: headless /usr/bin/chromium (``--no-sandbox``), never a downloaded browser;
+- ``VIRTUAL_GAMEPAD``: an init script that replaces ``navigator.getGamepads`` with a pad
+  the test drives (``window.__pad.set({axes: [x, y], buttons: {0: true}})``); like a
+  real browser, it reports the pad only after its first button press;
+- ``axe``: the text of axe-core's axe.min.js (``scripts/browser-test-deps.sh`` installs it);
+- ``artifacts``: test-artifacts/frontend/ for the screenshots (git-ignored).
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+from pathlib import Path
+
+import httpx
+import pytest
+
+from tests.app.server.conftest import ADMIN_PASSWORD, ServerProcess
+
+REPO = Path(__file__).resolve().parents[2]
+CHROMIUM = "/usr/bin/chromium"
+AXE = REPO / "frontend" / "tests-node" / "node_modules" / "axe-core" / "axe.min.js"
+ARTIFACTS = REPO / "test-artifacts" / "frontend"
+
+VIRTUAL_GAMEPAD = """
+(() => {
+  const state = { axes: [0, 0, 0, 0], buttons: new Array(17).fill(false), connected: false, t: 0 };
+  const pad = () => ({
+    id: "Virtual gamepad (STANDARD GAMEPAD)", index: 0, connected: true, mapping: "standard",
+    timestamp: state.t, axes: state.axes.slice(),
+    buttons: state.buttons.map((p) => ({ pressed: p, touched: p, value: p ? 1 : 0 })),
+  });
+  window.__pad = {
+    set(next) {
+      if (next.axes) next.axes.forEach((v, i) => { state.axes[i] = v; });
+      if (next.buttons) for (const [i, p] of Object.entries(next.buttons)) {
+        state.buttons[Number(i)] = Boolean(p);
+        if (p) state.connected = true; // a browser reports a pad after a button press
+      }
+      state.t = performance.now();
+    },
+    state,
+  };
+  Object.defineProperty(Navigator.prototype, "getGamepads", {
+    configurable: true, value: () => [state.connected ? pad() : null, null, null, null],
+  });
+})();
+"""
+
+
+def ci() -> bool:
+    return bool(os.environ.get("CI"))
+
+
+@pytest.fixture(scope="session")
+def server(tmp_path_factory):
+    """A running server with the short protocol on a fresh SQLite database."""
+    workdir = tmp_path_factory.mktemp("frontend-server")
+    s = ServerProcess(f"sqlite:///{workdir / 'study.db'}", workdir, protocol="short").start()
+    yield s
+    s.stop()
+
+
+@pytest.fixture(scope="session")
+def browser():
+    from playwright.sync_api import sync_playwright
+
+    if not Path(CHROMIUM).exists():
+        if ci():
+            pytest.fail(f"{CHROMIUM} is missing (apt-get install chromium)")
+        pytest.skip(f"{CHROMIUM} is missing (apt-get install chromium)")
+    with sync_playwright() as p:
+        b = p.chromium.launch(executable_path=CHROMIUM, headless=True, args=["--no-sandbox"])
+        yield b
+        b.close()
+
+
+@pytest.fixture(scope="session")
+def axe() -> str:
+    if not AXE.is_file():
+        subprocess.run(["bash", str(REPO / "scripts" / "browser-test-deps.sh")], capture_output=True,
+                       timeout=300)
+    if not AXE.is_file():
+        message = f"axe-core is missing ({AXE}); run scripts/browser-test-deps.sh"
+        if ci():
+            pytest.fail(message)
+        pytest.skip(message)
+    return AXE.read_text()
+
+
+@pytest.fixture(scope="session")
+def artifacts() -> Path:
+    ARTIFACTS.mkdir(parents=True, exist_ok=True)
+    return ARTIFACTS
+
+
+def enrol(server: ServerProcess, code: str | None = None) -> dict:
+    """Enrol a participant in the first study: {id, code, link, token, condition_order}."""
+    admin = server.admin()
+    try:
+        study = admin.get("/api/admin/studies").json()[0]
+        r = admin.post(f"/api/admin/studies/{study['id']}/participants", json={"code": code} if code else {})
+    finally:
+        admin.close()
+    assert r.status_code == 201, r.text
+    return r.json()
+
+
+def participant_context(browser, **options):
+    """A browser context as a participant's: a gamepad-capable page on a laptop screen."""
+    context = browser.new_context(viewport={"width": 1280, "height": 900}, **options)
+    context.add_init_script(VIRTUAL_GAMEPAD)
+    context.set_default_timeout(20_000)
+    return context
+
+
+def admin_context(browser, server: ServerProcess):
+    """A browser context logged in as the experimenter (through the login page's API)."""
+    context = browser.new_context(viewport={"width": 1400, "height": 900}, bypass_csp=True)
+    context.set_default_timeout(20_000)
+    r = httpx.post(server.url + "/api/admin/login", json={"username": "admin", "password": ADMIN_PASSWORD})
+    r.raise_for_status()
+    context.add_cookies([{"name": "teleop_admin", "value": r.cookies["teleop_admin"], "url": server.url}])
+    return context
+
+
+def run_axe(page, axe_source: str, name: str) -> list[dict]:
+    """axe-core on the page's own document (the 3-D view's frame is viser's client, outside this
+    project); returns the serious and critical violations."""
+    if not page.evaluate("typeof window.axe !== 'undefined'"):
+        page.add_script_tag(content=axe_source)
+    result = page.evaluate("""async () => {
+        const r = await axe.run({exclude: [["iframe"]]}, {resultTypes: ["violations"]});
+        return r.violations.map(v => ({id: v.id, impact: v.impact, help: v.help,
+                                       nodes: v.nodes.map(n => n.target.join(" ")).slice(0, 5)}));
+    }""")
+    return [dict(v, screen=name) for v in result if v["impact"] in ("serious", "critical")]
