@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import csv
+import io
 import re
+import zipfile
 
 import pytest
 
@@ -66,4 +69,24 @@ def test_a_whole_short_study(server):
             first, last = rows[0], rows[-1]
             moved = sum((last[f"ee_{a}"] - first[f"ee_{a}"]) ** 2 for a in "xyz") ** 0.5
             assert moved > 0.01, (t.step_id, moved)
+        expected = {(t.condition_run.condition_id, t.trial_index, t.kind.value, t.outcome.value) for t in trials}
     db.dispose()
+
+    # the experimenter downloads the export: it holds what the participant did
+    admin = server.admin()
+    study = admin.get("/api/admin/studies").json()[0]
+    r = admin.get(f"/api/admin/data/studies/{study['id']}/export.zip")
+    assert r.status_code == 200 and r.headers["content-type"] == "application/zip"
+    with zipfile.ZipFile(io.BytesIO(r.content)) as z:
+        names = {n.split("/")[-1] for n in z.namelist()}
+        assert {"participants.csv", "trials.csv", "questionnaire.csv", "events.csv", "samples.csv",
+                "codebook.csv"} <= names
+        trials_csv = next(n for n in z.namelist() if n.endswith("trials.csv"))
+        rows = list(csv.DictReader(io.TextIOWrapper(z.open(trials_csv), encoding="utf-8")))
+    assert {r["participant_id"] for r in rows} == {enrolled["code"]}
+    assert {(r["condition"], int(r["trial_index"]), r["trial_kind"], r["outcome"]) for r in rows} == expected
+    report = admin.get(f"/api/admin/data/studies/{study['id']}/report")
+    assert report.status_code in (200, 422), report.text
+    if report.status_code == 422:  # one participant: too few for the tests, and it says so
+        assert "no report yet" in report.json()["detail"]
+    admin.close()
