@@ -4,6 +4,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
 bash scripts/system-deps.sh
+bash scripts/browser-test-deps.sh
 # The shared data and robot model beside the checkout, where they exist.
 if [ -d ../shared/menagerie ]; then export MENAGERIE_ROOT="${MENAGERIE_ROOT:-$(cd ../shared/menagerie && pwd)}"; fi
 exec .venv/bin/python -m pytest -q "$@"
