@@ -4,9 +4,12 @@ for what the participant did, the pages for accessibility (axe-core) and for bli
 
 from __future__ import annotations
 
+import csv
+import io
 import json
 import re
 import time
+import zipfile
 
 import pytest
 
@@ -242,6 +245,14 @@ def test_a_whole_short_study_in_the_browser(server, browser, axe, artifacts):
     assert dash.locator("#trials-table tbody tr").count() == 8
     assert dash.locator("#trials-table td:text-is('completed')").count() == 8
     dash.screenshot(path=str(artifacts / "11-dashboard-participant.png"), full_page=True)
+    # the Data page: the experimenter downloads the export
+    dash.goto(f"{server.url}/admin/data")
+    link = dash.get_by_role("link", name=re.compile("download the CSV export"))
+    with dash.expect_download() as download_info:
+        link.first.click()
+    export_zip = artifacts / "export.zip"
+    download_info.value.save_as(export_zip)
+    dash.screenshot(path=str(artifacts / "14-dashboard-data.png"), full_page=True)
     experimenter.close()
     ctx.close()
 
@@ -273,7 +284,24 @@ def test_a_whole_short_study_in_the_browser(server, browser, axe, artifacts):
         stored = {(runs[q.condition_id], q.instrument): q.answers
                   for q in storage.list_questionnaires(s, participant_id=part.id)}
         assert stored == answers_given
+        expected_trials = {(t.condition_run.condition_id, t.trial_index, t.kind.value, t.outcome.value)
+                           for t in trials}
     db.dispose()
+
+    # the downloaded export holds what the participant did and answered
+    with zipfile.ZipFile(export_zip) as z:
+        def table(name: str) -> list[dict]:
+            member = next(n for n in z.namelist() if n.endswith(name))
+            return list(csv.DictReader(io.TextIOWrapper(z.open(member), encoding="utf-8")))
+
+        trial_rows = [r for r in table("trials.csv") if r["participant_id"] == enrolled["code"]]
+        answer_rows = [r for r in table("questionnaire.csv") if r["participant_id"] == enrolled["code"]]
+    assert {(r["condition"], int(r["trial_index"]), r["trial_kind"], r["outcome"])
+            for r in trial_rows} == expected_trials
+    exported = {}
+    for r in answer_rows:
+        exported.setdefault((int(r["position"]), r["instrument"]), {})[r["item"]] = int(float(r["value"]))
+    assert exported == answers_given
 
     # accessibility: no serious or critical violation on any screen
     assert checked_screens >= {"consent", "check", "between", "trial", "questionnaire nasa_tlx",
