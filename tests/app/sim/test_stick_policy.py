@@ -49,3 +49,22 @@ def test_each_default_map_does_the_task_under_a_stick_policy(variant):
     grabbed = sum(r["grab"] is not None for r in results)
     complete = sum(all(v is not None for v in r.values()) for r in results)
     assert grabbed >= 3 and complete >= 2, results
+
+
+@pytest.mark.slow
+def test_drive_command_reports_success_per_map(tmp_path):
+    import json
+
+    from app.cli.main import main
+
+    out = tmp_path / "drive.json"
+    assert main(["drive", str(MAPS / "noah"), "--demos", str(MAPS / "demos.npz"), "--every", "16",
+                 "--json", str(out)]) == 0
+    report = json.loads(out.read_text())
+    assert report["demonstrations"] == 2
+    entry = report["maps"][str(MAPS / "noah")]
+    assert entry["variant"] == "noah" and len(entry["runs"]) == 2
+    rates = entry["success_rate"]
+    assert set(rates) == {"grab", "pour", "dispose", "complete"}
+    assert rates["complete"] == sum(all(v is not None for v in r["events"].values())
+                                    for r in entry["runs"]) / 2
