@@ -93,6 +93,13 @@ class DemoStore:
                                source="recorded by the experimenter with mode switching")
 
 
+def summary(traj: Trajectory) -> dict[str, Any]:
+    """What the experimenter sees of a recording: samples, duration [s], subtask times [s] or None,
+    and whether every subtask was done."""
+    return {"samples": len(traj.time_s), "duration_s": float(traj.time_s[-1]), "events": dict(traj.events),
+            "complete": bool(traj.complete)}
+
+
 class DemoSession:
     """The experimenter's recording session: a live runtime under mode switching whose
     "trials" are recordings; each finished one becomes a pending trajectory."""
@@ -145,5 +152,9 @@ class DemoSession:
         return path
 
     def status(self) -> dict:
-        return {"key": self.key, "view": f"/viser/{self.key}/", "pending": len(self.pending),
-                "pending_complete": sum(t.complete for t in self.pending), "live": self.runtime.status()}
+        """key, view, pending (count), pending_complete, recordings (a :func:`summary` of each
+        pending one, oldest first) and live (the runtime's status)."""
+        pending = list(self.pending)
+        return {"key": self.key, "view": f"/viser/{self.key}/", "pending": len(pending),
+                "pending_complete": sum(t.complete for t in pending),
+                "recordings": [summary(t) for t in pending], "live": self.runtime.status()}

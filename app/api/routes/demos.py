@@ -14,7 +14,7 @@ from app import storage
 from app.api.deps import ADMIN_COOKIE, CtxDep, CurrentAdmin
 from app.api.schemas import Strict
 from app.live.errors import LiveError
-from app.services.demos import DemoError, DemoSession, check_name
+from app.services.demos import DemoError, DemoSession, check_name, summary
 
 router = APIRouter(tags=["admin: demonstrations and maps"])
 
@@ -37,10 +37,7 @@ def demo_session(ctx) -> DemoSession:
 
 
 def trajectory_summary(traj) -> dict | None:
-    if traj is None:
-        return None
-    return {"samples": len(traj.time_s), "duration_s": float(traj.time_s[-1]), "events": traj.events,
-            "complete": traj.complete}
+    return None if traj is None else summary(traj)
 
 
 @router.get("/api/admin/demos")
@@ -86,7 +83,8 @@ def list_maps(ctx: CtxDep, _: CurrentAdmin) -> dict:
     for meta_file in sorted(root.glob("*/map.json")):
         meta = json.loads(meta_file.read_text())
         maps.append({"reference": f"maps/{meta_file.parent.name}", "variant": meta.get("variant"),
-                     "epochs": meta.get("epochs"), "validation_mse": meta.get("validation_mse")})
+                     "epochs": (meta.get("training") or {}).get("epochs"),
+                     "validation_mse": (meta.get("scores") or {}).get("validation_mse")})
     return {"maps": maps, "jobs": [j.as_dict() for j in ctx.jobs.list()]}
 
 

@@ -1,4 +1,5 @@
-// The participant's live connection: WebSocket /ws/session/{token} (see app/live/input.py).
+// The participant's live connection: WebSocket /ws/session/{token} (see app/live/input.py);
+// the experimenter's recording page uses the same protocol on its own path (/ws/demo/{key}).
 //
 // Sends an input message per call of sendInput (the trial screen calls it every animation
 // frame): {"type": "input", seq, t, axes [x, y], buttons {gripper, reset, mode}} where the
@@ -13,12 +14,15 @@ const PING_EVERY_MS = 1000;
 const SILENT_MS = 3000;
 const RETRY_MIN_MS = 500;
 const RETRY_MAX_MS = 5000;
-const NO_RETRY = new Set([4404, 4409]); // the link is not valid / the session is over
+// the link is not valid / the session is over / not logged in (the experimenter's socket)
+const NO_RETRY = new Set([4404, 4409, 4401]);
 
 export class SessionSocket extends EventTarget {
+  /** `token`: the participant's link token; or `{path: "/ws/..."}` for another socket of this protocol. */
   constructor(token) {
     super();
-    this.url = `${location.protocol === "https:" ? "wss" : "ws"}://${location.host}/ws/session/${encodeURIComponent(token)}`;
+    const path = typeof token === "object" && token !== null ? token.path : `/ws/session/${encodeURIComponent(token)}`;
+    this.url = `${location.protocol === "https:" ? "wss" : "ws"}://${location.host}${path}`;
     this.state = "closed";
     this.ws = null;
     this.retryMs = RETRY_MIN_MS;

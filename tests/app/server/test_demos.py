@@ -53,6 +53,8 @@ def test_record_save_and_train(lab):
             rec = stopped["recording"]
             assert rec is not None and 1.2 <= rec["duration_s"] <= 2.5 and rec["samples"] >= 18
     assert stopped["pending"] == 2
+    assert [r["samples"] for r in stopped["recordings"]][-1] == rec["samples"]  # each pending one, listed
+    assert len(stopped["recordings"]) == 2 and set(stopped["recordings"][0]["events"]) == {"grab", "pour", "dispose"}
     r = client.post("/api/admin/demos/save", json={"name": "by-hand"})
     assert r.status_code == 200, r.text
     trajs, period = read_demo_file(tmp_path / "data" / "demos" / "by-hand.npz")
@@ -75,7 +77,8 @@ def test_record_save_and_train(lab):
     m = load_map(tmp_path / "lab" / "maps" / "scl-by-hand")
     assert m.variant == "scl" and m.state_dim == 7
     listed = client.get("/api/admin/maps").json()["maps"]
-    assert "maps/scl-by-hand" in {x["reference"] for x in listed}
+    mine = {x["reference"]: x for x in listed}["maps/scl-by-hand"]
+    assert mine["variant"] == "scl" and mine["epochs"] == 3 and mine["validation_mse"] > 0
 
 
 def test_bad_names_and_missing_files_are_explained(lab):

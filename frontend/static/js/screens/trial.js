@@ -7,14 +7,7 @@
 import { h, announce, clock } from "../dom.js";
 import { KEY_NAMES } from "../keyboard.js";
 import { BUTTONS } from "../gamepad.js";
-
-const SUBTASKS = [["grab", "Grab the cup"], ["pour", "Pour into the red container"], ["dispose", "Throw the cup into the green bin"]];
-const CONNECTION = {
-  connecting: "Connecting…",
-  open: "Connected",
-  reconnecting: "Connection lost — the robot is stopped. Reconnecting…",
-  closed: "Not connected",
-};
+import { connectionLine, liveView, sendEveryFrame, subtaskList } from "../live-widgets.js";
 
 export function show(root, app) {
   const state = app.state;
@@ -24,7 +17,7 @@ export function show(root, app) {
   const socket = app.socket;
   const kind = step.trial_kind === "training" ? "practice" : "test";
 
-  const frameBox = h("div", { class: "view-frame" }, h("div", { class: "view-placeholder" }, "Loading the 3-D view…"));
+  const view = liveView(controls);
   const timeLeft = h("p", { class: "time-left", id: "time-left" }, clock(step.duration_s));
   const modeValue = h("span", { class: "mode-now", id: "mode-now" }, "");
   const modeBox = h("div", { class: "card", id: "mode-box", hidden: true },
@@ -33,16 +26,8 @@ export function show(root, app) {
       h("button", { type: "button", class: "secondary", onclick: () => controls.press("mode"),
                     "aria-describedby": "mode-keys" }, "Next mode"),
       h("span", { class: "muted", id: "mode-keys" }, `or button ${BUTTONS.mode.names.split(" ")[0]}, key ${KEY_NAMES.mode}`)));
-  const marks = {};
-  const subtasks = h("ul", { class: "subtasks", id: "subtasks" }, SUBTASKS.map(([id, text]) => {
-    const mark = h("span", { class: "mark", "aria-hidden": "true" }, "○");
-    const words = h("span", { class: "visually-hidden" }, "not done yet: ");
-    const li = h("li", { dataset: { subtask: id } }, mark, words, h("span", {}, text));
-    marks[id] = { li, mark, words };
-    return li;
-  }));
-  const connection = h("p", { class: "connection connecting", id: "connection", role: "status" },
-    h("span", { class: "dot", "aria-hidden": "true" }), h("span", { class: "text" }, CONNECTION.connecting));
+  const subtasks = subtaskList();
+  const connection = connectionLine(socket);
   const paused = h("p", { class: "paused-banner", role: "status", hidden: true }, "Paused by the experimenter: the robot and the timer wait.");
   const reset = h("button", { type: "button", class: "big danger", id: "reset-robot",
                               onclick: () => controls.press("reset") }, "Reset the robot");
@@ -52,34 +37,24 @@ export function show(root, app) {
   root.append(
     h("h1", { class: "trial-title" }, `${kind[0].toUpperCase()}${kind.slice(1)} trial ${step.trial_index} of ${step.trials_in_condition}`),
     h("div", { class: "trial-layout" },
-      h("section", { "aria-label": "Live view of the robot" }, frameBox,
+      h("section", { "aria-label": "Live view of the robot" }, view.element,
         h("p", { class: "muted" }, `Move with the stick or the ${KEY_NAMES.stick}. Gripper: button ${BUTTONS.gripper.names} or ${KEY_NAMES.gripper}. Reset: button ${BUTTONS.reset.names} or ${KEY_NAMES.reset}.`)),
       h("aside", { class: "trial-panel", "aria-label": "Trial status and controls" },
         h("div", { class: "card" }, h("h2", { class: "card-title" }, "Time left"), timeLeft),
         paused,
         modeBox,
-        h("div", { class: "card" }, h("h2", { class: "card-title" }, "Done so far"), subtasks),
+        h("div", { class: "card" }, h("h2", { class: "card-title" }, "Done so far"), subtasks.element),
         reset,
         gripper,
-        connection)));
+        connection.element)));
 
   // the 3-D view: the session's viser page; keys typed while it has the focus still count
-  let frame = null;
-  function showView(path) {
-    if (!path || frame) return;
-    frame = h("iframe", { src: path, title: "Live 3-D view of the robot and the table", allow: "gamepad" });
-    frame.addEventListener("load", () => {
-      try { controls.keyboard.attach(frame.contentWindow); } catch (err) { /* not reachable */ }
-    });
-    frameBox.replaceChildren(frame);
-  }
-  showView(state.view);
+  view.show(state.view);
 
   // status from the server, about ten times a second
   let wasRunning = false;
   let announced = new Set();
   let lastMode = null;
-  const done = new Set();
   function onStatus(event) {
     const s = event.detail;
     if (s.running) {
@@ -100,16 +75,7 @@ export function show(root, app) {
         if (lastMode !== null) announce(`Mode: ${s.mode}.`);
         lastMode = s.mode;
       }
-      for (const [id, text] of SUBTASKS) {
-        const finished = s.subtasks && s.subtasks[id] !== null && s.subtasks[id] !== undefined;
-        marks[id].li.classList.toggle("done", finished);
-        marks[id].mark.textContent = finished ? "✓" : "○";
-        marks[id].words.textContent = finished ? "done: " : "not done yet: ";
-        if (finished && !done.has(id)) {
-          done.add(id);
-          announce(`Done: ${text}.`);
-        }
-      }
+      for (const [, text] of subtasks.update(s.subtasks)) announce(`Done: ${text}.`);
     } else if (wasRunning) {
       wasRunning = false;
       timeLeft.textContent = clock(0);
@@ -126,15 +92,9 @@ export function show(root, app) {
   }
   const screenKey = app.screenKey;
 
-  function onChange() {
-    const st = socket ? socket.state : "closed";
-    connection.className = `connection ${st}`;
-    let text = CONNECTION[st] || st;
-    if (st === "open" && socket.rttMs !== null) text = `${text} · ${Math.round(socket.rttMs)} ms`;
-    connection.querySelector(".text").textContent = text;
-  }
+  const onChange = () => connection.update();
   function onOpen() {
-    if (!frame) app.refresh(); // the view's path exists once the live session does
+    if (!view.frame) app.refresh(); // the view's path exists once the live session does
   }
   if (socket) {
     socket.addEventListener("status", onStatus);
@@ -145,18 +105,14 @@ export function show(root, app) {
   const latencyTimer = setInterval(onChange, 1000);
 
   // input, every animation frame
-  let raf = requestAnimationFrame(function tick() {
-    const input = controls.read();
-    if (socket) socket.sendInput(input.axes, input.edges);
-    raf = requestAnimationFrame(tick);
-  });
+  const stopSending = sendEveryFrame(controls, socket);
 
   return {
     update(s) {
-      showView(s.view);
+      view.show(s.view);
     },
     destroy() {
-      cancelAnimationFrame(raf);
+      stopSending();
       clearInterval(latencyTimer);
       clearTimeout(ended);
       if (socket) {
