@@ -100,7 +100,12 @@ def test_the_keyboard_alone_runs_a_trial(server, browser, artifacts):
     rows = samples[trial.id]
     pushed = [r for r in rows if r["stick_x"] or r["stick_y"]]
     assert len(pushed) > 30
-    for r in pushed:  # up is +y, right is +x
+    # up is +y, right is +x; W goes down a moment before D, so the first samples may be W alone
+    first_diagonal = next(i for i, r in enumerate(pushed) if r["stick_x"] > 0)
+    assert first_diagonal <= 6, pushed[:8]
+    for r in pushed[:first_diagonal]:
+        assert (r["stick_x"], r["stick_y"]) == pytest.approx((0.0, 1.0), abs=1e-3)
+    for r in pushed[first_diagonal:]:
         assert r["stick_x"] == pytest.approx(DIAGONAL, abs=1e-3) and r["stick_y"] == pytest.approx(DIAGONAL, abs=1e-3)
     last = pushed[-1]
     assert rows[-1]["t"] - last["t"] > 0.5, "the stick kept moving the robot after the page was hidden"
