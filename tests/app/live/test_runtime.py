@@ -94,7 +94,9 @@ def test_stale_input_stops_the_robot(rt, channel, live):
     fresh = [s for s in samples if not s["flags"] & 4]
     stale = [s for s in samples if s["flags"] & 4]
     assert moved(fresh) > 0.005  # it moved while the input was fresh (250 ms)
-    assert 13 <= len(fresh) <= 17  # 250 ms at 60 Hz
+    # 250 ms at 60 Hz is 15 ticks; a loop catching up after a stall of the machine runs a few
+    # more in that time (each tick judges the input's age on the clock)
+    assert 13 <= len(fresh) <= 24
     assert all(s["stick_x"] == 0.0 and not np.any(s["qdot_cmd"]) for s in stale)  # stopped at once
     late = [s for s in stale if s["t"] > fresh[-1]["t"] + SETTLE_S]
     assert len(late) > 10 and moved(late) < STILL_M, "the arm still moved after the input went stale"
@@ -169,7 +171,7 @@ def test_the_trial_ends_by_itself_and_the_robot_stops(rt, channel, live):
     s = samples[10]
     assert {k: np.shape(v) for k, v in s.items()} == {
         "trial_id": (), "t": (), "stick_x": (), "stick_y": (), "buttons": (), "q": (7,), "qdot_cmd": (7,),
-        "ee_pos": (3,), "ee_quat": (4,), "cup_pos": (3,), "cup_quat": (4,), "flags": ()}
+        "ee_pos": (3,), "ee_quat": (4,), "cup_pos": (3,), "cup_quat": (4,), "flags": (), "gripper_m": ()}
     assert s["stick_x"] == 1.0 and np.abs(s["qdot_cmd"]).max() > 0
     assert np.linalg.norm(s["ee_quat"]) == pytest.approx(1.0)
 

@@ -165,7 +165,9 @@ def _assert_appends_did_not_wait(durations):
     """Appends never wait for the database; the worst case is the GIL's switch interval
     (5 ms) while the writer's thread runs Python, still well inside a control period."""
     median_us = 1e6 * sorted(durations)[len(durations) // 2]
-    assert median_us < 50, f"median append {median_us:.0f} us during the outage"
+    # a wait on the database takes milliseconds; on a loaded 2-core machine an append that
+    # does not wait has been measured at 1 to 60 us
+    assert median_us < 500, f"median append {median_us:.0f} us during the outage"
     assert max(durations) < FRAME_S, f"an append took {max(durations) * 1e3:.1f} ms"
 
 
