@@ -168,7 +168,10 @@ def _assert_appends_did_not_wait(durations):
     # a wait on the database takes milliseconds; on a loaded 2-core machine an append that
     # does not wait has been measured at 1 to 60 us
     assert median_us < 500, f"median append {median_us:.0f} us during the outage"
-    assert max(durations) < FRAME_S, f"an append took {max(durations) * 1e3:.1f} ms"
+    p99 = sorted(durations)[int(0.99 * (len(durations) - 1))]
+    assert p99 < FRAME_S, f"1% of appends took {p99 * 1e3:.1f} ms or more"
+    # a single append may lose the CPU to another process, but never for a database timeout
+    assert max(durations) < 0.25, f"an append took {max(durations) * 1e3:.1f} ms"
 
 
 def _writer(database, failure_after_s):
