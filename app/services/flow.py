@@ -20,8 +20,8 @@ from sqlalchemy.orm import Session
 from app import storage
 from app.db.models import Participant
 from study_protocol import (
-    Assignment, Protocol, SessionPlan, SessionState, Step, apply, build_plan, parse_protocol, replay,
-    validate_response,
+    Assignment, Protocol, SessionPlan, SessionState, Step, apply, build_plan, classify_outcome, parse_protocol,
+    replay, validate_response,
 )
 
 SESSION_EVENT = "session"
@@ -130,8 +130,6 @@ class Flow:
     def end_trial(self, db: Session, participant: Participant, trial_id: int, *, completed: bool,
                   resets: int, gripper_toggles: int, subtasks: dict[str, float | None]) -> Where:
         """Store a trial's end: ``completed`` moves on, otherwise (aborted) the trial repeats."""
-        from study_protocol import classify_outcome
-
         with self.lock(participant.id):
             where = self.where(db, participant)
             trial = storage.get_trial(db, trial_id=trial_id)
