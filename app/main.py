@@ -22,6 +22,7 @@ from app.config import Settings, load_settings
 from app.context import ServerContext
 from app.db import Database
 from app.db.migrate import upgrade
+from app.live.heap import freeze_long_lived
 from app.services.conditions import StudyConditions
 from app.storage.errors import MigrationError
 from app.services.demos import DemoStore
@@ -68,6 +69,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     async def lifespan(app: FastAPI):
         ctx = build_context(settings)
         app.state.ctx = ctx
+        freeze_long_lived()  # start-up objects live as long as the server: out of the collector's way
         try:
             yield
         finally:

@@ -1,4 +1,4 @@
-"""``teleop-study bench {train,deploy,sim}``: benchmarks with their references, side by side."""
+"""``teleop-study bench {train,deploy,sim,live}``: benchmarks with their references, side by side."""
 
 from __future__ import annotations
 
@@ -22,6 +22,18 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     s.add_argument("--seconds", type=float, default=5.0, help="seconds of streaming to the client (default 5)")
     add_json_option(s)
     s.set_defaults(run=run_sim)
+    live = bsub.add_parser("live", help="N live sessions at once against a server: loop rate, missed deadlines, "
+                                        "input-to-frame latency, client frame rate, server CPU and memory")
+    live.add_argument("--sessions", type=int, default=8, help="participant sessions at once (default 8)")
+    live.add_argument("--seconds", type=float, default=30.0, help="seconds measured after the warm-up (default 30)")
+    live.add_argument("--warmup", type=float, default=5.0, help="seconds of load before measuring (default 5)")
+    live.add_argument("--url", help="a running server (default: start one on loopback with a temporary database); "
+                                    "needs TELEOP_STUDY_ADMIN_PASSWORD, and its first trial must outlast the run")
+    live.add_argument("--pid", type=int, help="with --url: the server's process id, to sample its CPU and memory")
+    live.add_argument("--find-max", action="store_true",
+                      help="runs of 1, 2, 4, 6, 8, ... sessions: the largest number that meets the targets")
+    add_json_option(live)
+    live.set_defaults(run=run_live)
 
 
 def run_train(args: argparse.Namespace) -> int:
@@ -42,4 +54,16 @@ def run_sim(args: argparse.Namespace) -> int:
     from bench.sim import run
 
     write_json(args.json, run(stream_seconds=args.seconds))
+    return 0
+
+
+def run_live(args: argparse.Namespace) -> int:
+    from bench.live import run
+
+    if args.sessions < 1 or args.seconds <= 0:
+        print("teleop-study bench live: --sessions must be at least 1 and --seconds positive")
+        return 2
+    result = run(args.sessions, args.seconds, url=args.url, pid=args.pid, find_max=args.find_max,
+                 warmup_s=args.warmup)
+    write_json(args.json, result)
     return 0

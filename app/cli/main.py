@@ -5,9 +5,9 @@ from __future__ import annotations
 import argparse
 import sys
 
-from app.cli import analyze, audit, bench, demos, drive, evaluate, export, serve, sim, train
+from app.cli import analyze, audit, bench, demos, drive, evaluate, export, pilot, serve, sim, train
 
-COMMANDS = (serve, demos, train, evaluate, audit, drive, analyze, export, bench, sim)
+COMMANDS = (serve, demos, train, evaluate, audit, drive, analyze, export, bench, sim, pilot)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -5,6 +5,11 @@ parses a frame (see :mod:`app.live.input`), keeps the connection's press
 counters and sequence number, and stores the result in the session's
 :class:`InputState`; it returns the replies to send. It never touches the
 world: the session loop calls :meth:`InputState.take` once per control step.
+
+Several connections may share one state (two tabs on one link): only the
+``active`` one moves the robot. An inactive channel answers pings and ignores
+everything else without touching the state (not even to refuse a bad frame), so
+the other tab cannot stop, move or flood the robot through it.
 """
 
 from __future__ import annotations
@@ -32,7 +37,9 @@ class InputSnapshot:
     age_s: time since it was received [s] (inf: never); hidden: the page is hidden;
     presses: button -> presses since the last snapshot; rtt_ms: the client's last
     reported round trip [ms] or None; errors: refused messages since the last snapshot
-    (at most the 16 newest) and refused_total, their count since the session started.
+    (at most the 16 newest) and refused_total, their count since the session started;
+    received_at: when the held stick arrived [s, the state's clock] (-inf: never, or
+    released), so the loop can tell a new message from a held one.
     """
 
     stick: tuple[float, float]
@@ -43,6 +50,7 @@ class InputSnapshot:
     errors: tuple[InputError, ...] = ()
     refused_total: int = 0
     dropped_total: int = 0
+    received_at: float = -math.inf
 
 
 @dataclass
@@ -94,6 +102,12 @@ class InputState:
         with self._lock:
             self._stick, self._received_at = (0.0, 0.0), -math.inf
 
+    def hand_over(self) -> None:
+        """Another connection takes control: centre the stick and forget the old page's
+        visibility (the robot waits for the new page's input)."""
+        with self._lock:
+            self._stick, self._received_at, self._hidden = (0.0, 0.0), -math.inf, False
+
     def take(self, now: float) -> InputSnapshot:
         """The input for the control step at ``now`` [s, same clock]; drains presses and errors."""
         with self._lock:
@@ -103,7 +117,7 @@ class InputState:
             errors = tuple(self._errors)
             self._errors.clear()
             return InputSnapshot(self._stick, now - self._received_at, self._hidden, presses, self._rtt_ms,
-                                 errors, self.refused, self.dropped)
+                                 errors, self.refused, self.dropped, self._received_at)
 
 
 class InputChannel:
@@ -117,7 +131,9 @@ class InputChannel:
         self._max_presses = max_presses
         self._counts = ButtonCounts()
         self._seq = -1
+        self._rebase = False  # the next input's counters are the new baseline (control came back)
         self.closed = False
+        self.active = True
 
     def receive(self, raw: str | bytes) -> list[dict[str, Any]]:
         """Handle one frame; returns the replies (pong, error) as JSON-ready dicts.
@@ -126,6 +142,8 @@ class InputChannel:
             raise SessionClosedError("this live session has ended")
         if self.closed:
             raise SessionClosedError("this input connection was closed")
+        if not self.active:
+            return self._ignored(raw)
         now = self._state.clock()
         verdict = self._limiter.admit(now)
         if verdict != "ok":
@@ -147,9 +165,34 @@ class InputChannel:
         self._state.set_hidden(message.hidden)
         return []
 
+    def _ignored(self, raw: str | bytes) -> list[dict[str, Any]]:
+        """An inactive connection: a ping still gets its pong; nothing else is applied."""
+        try:
+            message = parse_message(raw)
+        except InputError:
+            return []
+        if isinstance(message, InputMessage):
+            self._seq = max(self._seq, message.seq)
+            self._rebase = True
+        return [pong(message)] if isinstance(message, PingMessage) else []
+
+    def deactivate(self) -> None:
+        """Another connection takes control: from now on this one's input is ignored."""
+        if self.active:
+            self.active = False
+            if not self.closed:
+                self._state.hand_over()
+
+    def activate(self) -> None:
+        """This connection controls again; presses made meanwhile are not applied."""
+        if not self.active:
+            self.active, self._rebase = True, True
+
     def _input(self, message: InputMessage, now: float) -> list[dict[str, Any]]:
         if message.seq <= self._seq:
             return []  # older than one already applied
+        if self._rebase:
+            self._counts, self._rebase = message.buttons, False
         presses = press_delta(self._counts, message.buttons, self._max_presses)
         self._counts, self._seq = message.buttons, message.seq
         self._state.set_input(message.axes, presses, now)
@@ -158,4 +201,5 @@ class InputChannel:
     def close(self) -> None:
         if not self.closed:
             self.closed = True
-            self._state.release()
+            if self.active:
+                self._state.release()

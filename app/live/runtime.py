@@ -1,6 +1,7 @@
 """One live participant: a world, its controller and detectors, a viser server, a loop.
 
-The loop runs in its own thread at the world's control rate (60 Hz). Each tick it
+The loop runs in its own thread at the world's control rate (60 Hz), its phase moved
+to just after the participant's input arrives (:mod:`app.live.phase`). Each tick it
 drains the queued commands (start, pause, resume, abort), reads the latest input
 (zero-order hold; input older than ``stale_after_s`` or a hidden page counts as a
 centred stick), applies the button presses, runs the controller, steps the world,
@@ -28,7 +29,6 @@ from concurrent.futures import Future
 from dataclasses import dataclass
 from typing import Any
 
-import mujoco
 import numpy as np
 import viser
 
@@ -36,13 +36,16 @@ from app.live.channel import InputChannel, InputSnapshot, InputState
 from app.live.conditions import Condition, ControllerFactory, mode_label
 from app.live.errors import SessionClosedError, TrialError
 from app.live.input import BUTTON_BITS
-from app.live.sinks import FLAG_GRIPPER_CLOSED, FLAG_RESETTING, FLAG_STALE_INPUT, SampleSink
+from app.live.latency import LatencyWindow
+from app.live.phase import PhaseLock, PhaseLockConfig
+from app.live.sampling import SampleBuilder, sample_flags
+from app.live.sinks import SampleSink
 from app.live.threads import single_thread_blas_here
 from app.live.timing import TickTimer
 from app.live.trial import SUBTASKS, EndReason, Trial, TrialClock, TrialSummary
 from app.sim.controllers import Controller, ModeSwitching
 from app.sim.detectors import SubtaskMonitor
-from app.sim.viewer.stream import SceneStream
+from app.sim.viewer.stream import SceneStream, hide_gui
 from app.sim.world import World
 
 log = logging.getLogger(__name__)
@@ -59,7 +62,9 @@ class RuntimeConfig:
     timing_window: ticks in the timing statistics; max_lag_ticks: further behind than
     this, the loop skips ahead instead of catching up; error_log_every: a failing step
     is logged the first time and then every this many times; single_thread_blas: the
-    loop thread's BLAS calls run on one thread (see :mod:`app.live.threads`)."""
+    loop thread's BLAS calls run on one thread (see :mod:`app.live.threads`);
+    phase_lock: shift the ticks' phase to just after the input arrives (None: a
+    free-running loop; see :mod:`app.live.phase`)."""
 
     stale_after_s: float = 0.25
     max_messages_per_s: float = 240.0
@@ -70,6 +75,7 @@ class RuntimeConfig:
     max_lag_ticks: int = 15
     error_log_every: int = 600
     single_thread_blas: bool = True
+    phase_lock: PhaseLockConfig | None = PhaseLockConfig()
 
 
 class SessionRuntime:
@@ -99,13 +105,16 @@ class SessionRuntime:
         self._frames = 0  # pose frames pushed to the viser server
         self._input_error_at, self._unreported_errors = -float("inf"), 0
         self._timer = TickTimer(self.world.dt, config.timing_window)
+        self._latency = LatencyWindow(config.timing_window)
+        self._phase = None if config.phase_lock is None else PhaseLock(self.world.dt, config.phase_lock)
+        self._used_arrival = -float("inf")  # arrival of the input the last tick used [s, monotonic]
         self._stop = threading.Event()
         self._closed = False
         self._command_lock = threading.Lock()  # a command is queued before close() or refused
-        self._cup = self.world.model.body("cup").id
+        self._sample = SampleBuilder(self.world)
         self._server = viser.ViserServer(host=config.host, port=config.port, verbose=False)
         try:
-            self._hide_gui()
+            hide_gui(self._server)
             self.stream = SceneStream(self._server, self.world)
             self._publish_status(time.monotonic())
             self._thread = threading.Thread(target=self._run, name=f"live-{name}", daemon=True)
@@ -161,9 +170,10 @@ class SessionRuntime:
 
     def stats(self) -> dict[str, Any]:
         """Loop health for the experimenter: timing (rate_hz, missed, skipped, tick p50/p99
-        [ms]...), frames (pose frames pushed to viser), loop_errors per step, input
-        refused/dropped, viewers connected."""
-        snap = self._timer.stats().as_dict()
+        [ms]...), frames (pose frames pushed to viser), input_to_flush p50/p99 [ms] (see
+        :mod:`app.live.latency`), loop_errors per step, input refused/dropped, viewers
+        connected."""
+        snap = {**self._timer.stats().as_dict(), **self._latency.stats()}
         try:
             viewers = len(self._server.get_clients())
         except Exception:  # noqa: BLE001 - a statistic, never a failure
@@ -219,10 +229,12 @@ class SessionRuntime:
         period, lag = self.world.dt, self.config.max_lag_ticks
         deadline = time.perf_counter()
         while not self._stop.is_set():
-            start = time.perf_counter()
-            self._guard("tick", self._tick, time.monotonic())
+            start, now = time.perf_counter(), time.monotonic()
+            self._guard("tick", self._tick, now)
             end = time.perf_counter()
             deadline += period
+            if self._phase is not None:
+                deadline += self._phase.shift(self._used_arrival, now)
             self._timer.record(start, end - start, end > deadline)
             wait = deadline - time.perf_counter()
             if wait > 0:
@@ -244,13 +256,16 @@ class SessionRuntime:
             if trial is not None and not trial.clock.paused and trial.clock.elapsed(now) >= trial.clock.duration_s:
                 self._end("completed", now)
             snap = self.input.take(now)
-            self._rtt = snap.rtt_ms
+            self._rtt, self._used_arrival = snap.rtt_ms, snap.received_at
             self._input_errors(snap, now)
             trial = self._trial
-            if trial is not None and not trial.clock.paused:
+            stepped = trial is not None and not trial.clock.paused
+            if stepped:
                 self._step(trial, snap, now)
             if self._guard("push", self.stream.push, default=0):
                 self._frames += 1
+                if stepped:
+                    self._latency.frame_sent(snap.received_at, time.monotonic())
             self._publish_status(now)
         finally:
             for future, error in done:
@@ -329,22 +344,10 @@ class SessionRuntime:
             if trial.subtasks.get(event.name) is None:
                 trial.subtasks[event.name] = round(t, 4)
                 self._emit("subtask", {"name": event.name, "t": round(t, 4)})
-        flags = ((FLAG_RESETTING if world.is_resetting else 0) | (FLAG_GRIPPER_CLOSED if world.gripper_closed else 0)
-                 | (FLAG_STALE_INPUT if stale else 0))
+        flags = sample_flags(world, stale)
         if self._sink is not None:
             self._guard("sink", self._sink.append, self._sample(trial.trial_id, t, stick, buttons, qdot, flags))
         trial.samples += 1
-
-    def _sample(self, trial_id: int, t: float, stick: np.ndarray, buttons: int, qdot: np.ndarray,
-                flags: int) -> dict[str, Any]:
-        d, w = self.world.data, self.world
-        quat = np.empty(4)
-        mujoco.mju_mat2Quat(quat, d.site_xmat[w.ee_site])
-        return {"trial_id": trial_id, "t": t, "stick_x": float(stick[0]), "stick_y": float(stick[1]),
-                "buttons": buttons, "q": w.joint_positions(), "qdot_cmd": qdot.copy(),
-                "ee_pos": d.site_xpos[w.ee_site].copy(), "ee_quat": quat,
-                "cup_pos": d.xpos[self._cup].copy(), "cup_quat": d.xquat[self._cup].copy(), "flags": flags,
-                "gripper_m": w.gripper_opening()}
 
     def _end(self, reason: EndReason, now: float) -> None:
         trial, self._trial = self._trial, None
@@ -390,12 +393,3 @@ class SessionRuntime:
             if count % self.config.error_log_every == 1 or self.config.error_log_every == 1:
                 log.exception("live session %s: %s failed (%d times)", self.name, step, count)
             return exc if return_error else default
-
-    def _hide_gui(self) -> None:
-        """No GUI on the participant's page: no logo, no share button, the panel minimised."""
-        gui = self._server.gui
-        gui.configure_theme(show_logo=False, show_share_button=False)
-        try:
-            gui.main_panel.minimize()
-        except AttributeError:  # older viser: no main panel handle
-            pass

@@ -1,10 +1,14 @@
 """A scripted participant: takes a study link and goes through the whole protocol over
 the same HTTP and WebSocket interface a browser uses.
 
-The stick policy is a callable ``policy(t_s, status) -> (x, y)`` (default: a
-constant push); questionnaires are answered by ``answer(instrument) -> {item: value}``
-(default: each scale's middle). Every message the server sends is kept in
-:attr:`ScriptedParticipant.received`, so tests can audit them (blinding).
+The stick follows a :class:`~app.pilot.steering.Steering` (default: a constant push;
+:class:`~app.pilot.steering.ViaPointSteering` watches the 3-D view through the viser
+relay, as the page does); a plain ``policy(t_s, status) -> (x, y)`` callable still
+works. Questionnaires are answered by ``answer(instrument, step) -> {item: value}``
+(default: each scale's middle). ``think_s`` and ``answer_s`` make it take its time
+between steps and over a questionnaire, as a person would. Every message the server
+sends is kept in :attr:`ScriptedParticipant.received` (tests audit them for
+blinding), and every step the server acknowledged in :attr:`ScriptedParticipant.done`.
 """
 
 from __future__ import annotations
@@ -20,11 +24,31 @@ from urllib.parse import urlsplit
 import httpx
 from websockets.sync.client import connect
 
+from app.pilot.steering import Command, ConstantSteering, Steering
+from app.pilot.view import SceneWatcher
+
 Policy = Callable[[float, dict], tuple[float, float]]
+Answer = Callable[[dict, dict], dict[str, int]]
 
 
 def constant_push(x: float = 0.6, y: float = 0.3) -> Policy:
     return lambda _t, _status: (x, y)
+
+
+class PolicySteering:
+    """A plain ``policy(t, status) -> (x, y)`` as a :class:`Steering` (no view, no buttons)."""
+
+    needs_view = False
+
+    def __init__(self, policy: Policy) -> None:
+        self.policy = policy
+
+    def start(self) -> None:
+        pass
+
+    def act(self, t: float, status: dict, view) -> Command:
+        x, y = self.policy(t, status)
+        return Command((float(x), float(y)))
 
 
 @dataclass
@@ -33,13 +57,20 @@ class ScriptedParticipant:
 
     base_url: str
     token: str
-    policy: Policy = field(default_factory=constant_push)
-    answer: Callable[[dict], dict[str, int]] | None = None
+    policy: Policy | None = None
+    answer: Answer | None = None
+    steering: Steering | None = None
     rate_hz: float = 60.0
+    think_s: float = 0.0  # pause before each step [s]
+    answer_s: float = 0.0  # time spent on a questionnaire before submitting it [s]
     received: list[Any] = field(default_factory=list)  # every JSON body and WS message from the server
+    done: list[tuple[str, str]] = field(default_factory=list)  # (kind, step id) the server acknowledged
 
     def __post_init__(self) -> None:
         self.http = httpx.Client(base_url=self.base_url, timeout=30.0)
+        if self.steering is None:
+            self.steering = PolicySteering(self.policy) if self.policy is not None else ConstantSteering()
+        self.view_frames = 0  # viser frames seen in the last trial
 
     # --- HTTP -----------------------------------------------------------------------------
     def _call(self, method: str, path: str, **kw) -> dict:
@@ -53,11 +84,13 @@ class ScriptedParticipant:
     def state(self) -> dict:
         return self._call("GET", "/state")
 
+    def _ws_base(self) -> str:
+        return urlsplit(self.base_url)._replace(scheme="ws").geturl().rstrip("/")
+
     # --- the steps ------------------------------------------------------------------------
     def run_trial(self, step_id: str) -> dict:
-        """Start the current trial, push the stick until it ends, return the next state."""
-        ws_url = urlsplit(self.base_url)._replace(scheme="ws").geturl() + f"/ws/session/{self.token}"
-        with connect(ws_url, open_timeout=30) as ws:
+        """Start the current trial, steer until it ends, return the next state."""
+        with connect(f"{self._ws_base()}/ws/session/{self.token}", open_timeout=30) as ws:
             stop = threading.Event()
             latest: dict = {}
 
@@ -76,32 +109,54 @@ class ScriptedParticipant:
             reader = threading.Thread(target=read, daemon=True)
             reader.start()
             state = self._call("POST", f"/trials/{step_id}/start")
-            duration = state["step"]["duration_s"]
-            t0, seq = time.monotonic(), 0
-            while time.monotonic() - t0 < duration + 0.5 and not stop.is_set():
-                t = time.monotonic() - t0
-                x, y = self.policy(t, dict(latest))
-                ws.send(json.dumps({"type": "input", "seq": seq, "t": t * 1000.0, "axes": [x, y],
-                                    "buttons": {"gripper": 0, "reset": 0, "mode": 0}}))
-                seq += 1
-                time.sleep(1.0 / self.rate_hz)
+            steering = self.steering
+            assert steering is not None
+            watcher = (SceneWatcher(self._ws_base() + state["view"].rstrip("/"))
+                       if steering.needs_view and state.get("view") else None)
+            try:
+                self._steer(ws, steering, watcher, state["step"]["duration_s"], stop, latest)
+            finally:
+                if watcher is not None:
+                    self.view_frames = watcher.frames
+                    watcher.close()
             deadline = time.monotonic() + 10.0
             while time.monotonic() < deadline:
                 state = self.state()
                 if not (state["step"] and state["step"]["id"] == step_id and state["running"]):
+                    self.done.append(("trial", step_id))
                     return state
                 time.sleep(0.1)
             raise RuntimeError(f"trial {step_id} did not end within its time")
 
+    def _steer(self, ws, steering: Steering, watcher: SceneWatcher | None, duration: float,
+               stop: threading.Event, latest: dict) -> None:
+        steering.start()
+        counts = {"gripper": 0, "reset": 0, "mode": 0}
+        t0 = next_at = time.monotonic()
+        seq = 0
+        while time.monotonic() - t0 < duration + 0.5 and not stop.is_set():
+            t = time.monotonic() - t0
+            command = steering.act(t, dict(latest), None if watcher is None else watcher.table())
+            for name, n in command.presses.items():
+                counts[name] += int(n)
+            ws.send(json.dumps({"type": "input", "seq": seq, "t": t * 1000.0, "axes": list(command.axes),
+                                "buttons": dict(counts)}))
+            seq += 1
+            next_at += 1.0 / self.rate_hz
+            time.sleep(max(0.0, next_at - time.monotonic()))
+
     def answer_questionnaire(self, step: dict) -> dict:
         instrument = self._call("GET", f"/instruments/{step['instrument']}")
         if self.answer is not None:
-            answers = self.answer(instrument)
+            answers = self.answer(instrument, step)
         else:
             middle = instrument["minimum"] + (instrument["maximum"] - instrument["minimum"]) // 2
             middle -= (middle - instrument["minimum"]) % instrument["step"]
             answers = {item["id"]: middle for item in instrument["items"]}
-        return self._call("POST", f"/questionnaires/{step['id']}", json={"answers": answers})
+        time.sleep(self.answer_s)
+        state = self._call("POST", f"/questionnaires/{step['id']}", json={"answers": answers})
+        self.done.append(("questionnaire", step["id"]))
+        return state
 
     def run(self, max_steps: int = 200) -> dict:
         """Go through every step to the end; returns the final state."""
@@ -110,6 +165,7 @@ class ScriptedParticipant:
             step = state["step"]
             if state["status"] != "active" or step is None:
                 return state
+            time.sleep(self.think_s)
             kind = step["kind"]
             if kind == "consent":
                 state = self._call("POST", "/consent")
@@ -119,6 +175,8 @@ class ScriptedParticipant:
                 state = self.answer_questionnaire(step)
             else:
                 state = self._call("POST", "/finish")
+            if kind in ("consent", "final"):
+                self.done.append((kind, step["id"]))
         raise RuntimeError(f"the session did not end within {max_steps} steps")
 
     def close(self) -> None:

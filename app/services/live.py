@@ -14,6 +14,7 @@ import logging
 import queue
 import secrets
 import threading
+import time
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from datetime import datetime, timezone
@@ -24,6 +25,8 @@ from sqlalchemy.orm import Session
 from app import storage
 from app.db import Database
 from app.db.models import Participant
+from app.live.control import ControlSeats
+from app.live.heap import freeze_long_lived
 from app.live.registry import LiveSessions
 from app.live.runtime import SessionRuntime
 from app.live.sinks import SampleWriterSink
@@ -34,6 +37,8 @@ from app.services.flow import Flow, Where
 log = logging.getLogger(__name__)
 
 EVENT_FLUSH_S = 0.25
+MAX_PENDING_EVENTS = 100_000  # per participant, while the database is away
+TRIAL_END_RETRY_S = 120.0  # how long the end of a trial is retried while the database is away
 
 
 class LiveHub:
@@ -47,8 +52,10 @@ class LiveHub:
         self._owner: dict[str, int] = {}  # live key -> participant id
         self._trial: dict[int, int] = {}  # participant id -> running trial id
         self.builders: dict[str, Callable[[], SessionRuntime]] = {}  # keys of non-participant sessions
+        self.seats = ControlSeats()  # which of a participant's connections controls (two tabs)
         self._lock = threading.Lock()
         self._events: queue.SimpleQueue[tuple[int, storage.NewEvent] | None] = queue.SimpleQueue()
+        self._events_deadline: float | None = None  # at shutdown: retry until then
         self._event_thread = threading.Thread(target=self._write_events, name="live-events", daemon=True)
         self._event_thread.start()
         self._worker = ThreadPoolExecutor(1, thread_name_prefix="live-trial-end")
@@ -59,11 +66,13 @@ class LiveHub:
         if special is not None:
             return special()
         pid = self._owner[key]
-        return SessionRuntime(
+        runtime = SessionRuntime(
             sink=SampleWriterSink(self.samples),
             on_event=lambda kind, payload: self._queue_event(pid, kind, payload),
             on_trial_end=lambda summary: self._worker.submit(self._store_trial_end, pid, summary),
             controllers=self.conditions.factory, name=key[:8])
+        freeze_long_lived()  # the world and viewer live as long as the session (app.live.heap)
+        return runtime
 
     def key_of(self, participant_id: int) -> str:
         with self._lock:
@@ -109,13 +118,28 @@ class LiveHub:
         return where
 
     def _store_trial_end(self, participant_id: int, summary: TrialSummary) -> None:
+        """Record a trial's end once its samples are written; while the database is away,
+        retried for up to TRIAL_END_RETRY_S (then the trial stays running in the database
+        until the restart rule marks it interrupted)."""
+        deadline = time.monotonic() + TRIAL_END_RETRY_S
         try:
-            self.samples.flush(timeout_s=5.0)
-            with self.db.session() as s:
-                p = storage.get_participant(s, participant_id=participant_id)
-                self.flow.end_trial(s, p, summary.trial_id, completed=summary.reason == "completed",
-                                    resets=summary.resets, gripper_toggles=summary.gripper_toggles,
-                                    subtasks=summary.subtasks)
+            while True:
+                try:
+                    self.samples.flush(timeout_s=5.0)
+                    with self.db.session() as s:
+                        p = storage.get_participant(s, participant_id=participant_id)
+                        self.flow.end_trial(s, p, summary.trial_id, completed=summary.reason == "completed",
+                                            resets=summary.resets, gripper_toggles=summary.gripper_toggles,
+                                            subtasks=summary.subtasks)
+                    return
+                except storage.StorageError:
+                    raise
+                except Exception as exc:  # noqa: BLE001 - the database is away: try again
+                    if time.monotonic() > deadline:
+                        raise
+                    log.warning("cannot store the end of trial %s yet: %s", summary.trial_id,
+                                str(exc).splitlines()[0][:200])
+                    time.sleep(1.0)
         except Exception:  # logged; the trial stays running in the database until the restart rule
             log.exception("could not store the end of trial %s", summary.trial_id)
         finally:
@@ -169,25 +193,44 @@ class LiveHub:
                                                            time=datetime.now(timezone.utc))))
 
     def _write_events(self) -> None:
+        """Batches of events per participant; a batch the database refuses (it is away) is
+        kept and retried with the next one, up to MAX_PENDING_EVENTS (then the oldest go)."""
         stop = False
-        while not stop:
-            batch: dict[int, list[storage.NewEvent]] = {}
+        pending: dict[int, list[storage.NewEvent]] = {}
+        while not stop or pending:
             try:
                 item = self._events.get(timeout=EVENT_FLUSH_S)
                 while True:
                     if item is None:
                         stop = True
                         break
-                    batch.setdefault(item[0], []).append(item[1])
+                    pending.setdefault(item[0], []).append(item[1])
                     item = self._events.get_nowait()
             except queue.Empty:
                 pass
-            for pid, events in batch.items():
+            for pid in list(pending):
+                events = pending[pid]
                 try:
                     with self.db.session() as s:
                         storage.add_events(s, participant_id=pid, events=events)
-                except Exception:
+                    del pending[pid]
+                except storage.StorageError:  # refused for good (an unknown trial...): retrying will not help
                     log.exception("could not store %d live events of participant %s", len(events), pid)
+                    del pending[pid]
+                except Exception as exc:  # noqa: BLE001 - the database is away: kept for the next attempt
+                    if len(events) > MAX_PENDING_EVENTS:
+                        log.error("dropping %d live events of participant %s", len(events) - MAX_PENDING_EVENTS, pid)
+                        del events[:len(events) - MAX_PENDING_EVENTS]
+                    log.warning("cannot store %d live events of participant %s yet: %s", len(events), pid,
+                                str(exc).splitlines()[0][:200])
+            if stop and pending:
+                if self._events_deadline is None:
+                    self._events_deadline = time.monotonic() + 10.0
+                if time.monotonic() > self._events_deadline:
+                    log.error("could not store %d live events at shutdown",
+                              sum(len(v) for v in pending.values()))
+                    return
+                time.sleep(0.5)
 
     def close(self) -> None:
         """Stop every runtime, store what they reported, stop the writers."""

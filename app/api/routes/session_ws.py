@@ -5,6 +5,12 @@ them (a bad frame gets an ``error`` reply and never moves the robot); the
 server sends ``status`` about ten times a second: time left, subtasks done, the
 mode under mode switching, the measured latency. When the socket closes the
 robot stops (the channel releases the stick).
+
+One link open in two tabs: the newest connection controls the robot
+(:mod:`app.live.control`); the other gets ``{"type": "control", "active": false,
+"message": ...}`` and its input is ignored until the newer one closes (then
+``"active": true``). Nothing is closed, so a page that reconnects on its own
+does not take control back and forth.
 """
 
 from __future__ import annotations
@@ -17,6 +23,7 @@ import logging
 from fastapi import APIRouter, WebSocket, WebSocketDisconnect
 
 from app import storage
+from app.live.control import control_message
 from app.live.errors import LiveError
 
 log = logging.getLogger(__name__)
@@ -42,12 +49,23 @@ async def session_socket(websocket: WebSocket, token: str) -> None:
     await websocket.accept()
     runtime = await asyncio.to_thread(ctx.live.runtime, pid)
     channel = runtime.open_input()
+    loop = asyncio.get_running_loop()
+    outbox: asyncio.Queue[dict] = asyncio.Queue()
+
+    def control_changed(active: bool) -> None:  # any thread
+        (channel.activate if active else channel.deactivate)()
+        loop.call_soon_threadsafe(outbox.put_nowait, control_message(active))
 
     async def send_status() -> None:
         while True:
             await websocket.send_text(json.dumps(runtime.status_message()))
-            await asyncio.sleep(STATUS_PERIOD_S)
+            try:  # the next status after STATUS_PERIOD_S, a control message at once
+                message = await asyncio.wait_for(outbox.get(), STATUS_PERIOD_S)
+            except asyncio.TimeoutError:
+                continue
+            await websocket.send_text(json.dumps(message))
 
+    seat = ctx.live.seats.join(pid, control_changed)
     sender = asyncio.create_task(send_status())
     try:
         while True:
@@ -62,7 +80,8 @@ async def session_socket(websocket: WebSocket, token: str) -> None:
     except (WebSocketDisconnect, LiveError, RuntimeError):
         pass
     finally:
-        channel.close()
+        channel.close()  # the controlling connection gone: the robot stops
+        ctx.live.seats.leave(seat)  # ... until the newest remaining one sends input
         sender.cancel()
         with contextlib.suppress(asyncio.CancelledError, Exception):
             await sender

@@ -5,7 +5,15 @@
 sends a frame: the poses of the bodies that moved since the last push, all inside
 one ``server.atomic()`` block, then ``server.flush()`` after the block (flushing
 inside it dropped delivery to 11-28 fps, DESIGN.md section 3). Static bodies get
-their pose once. Node names come from the model's bodies only: nothing about the
+their pose once.
+
+Pose updates take a fast path when the installed viser has the internals it uses
+(:class:`PoseWriter`): the handle's pose setters compare the new value with
+``np.allclose`` and cast it again, about 70 us per update, more than half of a
+push and the largest share of a live session's loop; :meth:`SceneStream.push`
+already knows what changed, so it writes the handle's state and queues the same
+``SetPositionMessage``/``SetOrientationMessage`` itself (about 20 us). Without
+those internals it falls back to the setters. Node names come from the model's bodies only: nothing about the
 controller or action map in use reaches the page (the study is single-blind).
 """
 
@@ -36,6 +44,50 @@ def rgb255(rgba: tuple[float, ...]) -> tuple[int, int, int]:
     return tuple(int(round(255 * min(max(c, 0.0), 1.0))) for c in rgba[:3])  # type: ignore[return-value]
 
 
+class PoseWriter:
+    """Sets a frame's position or orientation as its handle would, without the handle's
+    per-call comparison and casting (see the module docstring). ``fast``: the viser
+    internals were found; otherwise it assigns through the public setters."""
+
+    def __init__(self, server: viser.ViserServer) -> None:
+        try:
+            from viser import _messages
+
+            self._queue = server.scene._queue_scene_message
+            self._position, self._orientation = _messages.SetPositionMessage, _messages.SetOrientationMessage
+            self.fast = True
+        except (ImportError, AttributeError):
+            self.fast = False
+
+    def _impl(self, handle: viser.FrameHandle):
+        impl = getattr(handle, "_impl", None)
+        ok = (impl is not None and isinstance(getattr(impl, "position", None), np.ndarray)
+              and isinstance(getattr(impl, "wxyz", None), np.ndarray) and isinstance(getattr(impl, "name", None), str))
+        return impl if ok else None
+
+    def check(self, handle: viser.FrameHandle) -> None:
+        """Use the setters from now on if this handle lacks the expected state."""
+        if self.fast and self._impl(handle) is None:
+            self.fast = False
+
+    def position(self, handle: viser.FrameHandle, value: np.ndarray) -> None:
+        if not self.fast:
+            handle.position = value
+            return
+        impl = handle._impl  # type: ignore[attr-defined]
+        impl.position[:] = value
+        self._queue(self._position(impl.name, (float(value[0]), float(value[1]), float(value[2]))))
+
+    def wxyz(self, handle: viser.FrameHandle, value: np.ndarray) -> None:
+        if not self.fast:
+            handle.wxyz = value
+            return
+        impl = handle._impl  # type: ignore[attr-defined]
+        impl.wxyz[:] = value
+        self._queue(self._orientation(impl.name, (float(value[0]), float(value[1]), float(value[2]),
+                                                  float(value[3]))))
+
+
 class SceneStream:
     """The world's visual geometry on a viser server, and its per-frame pose updates.
 
@@ -56,6 +108,9 @@ class SceneStream:
         moving = [b.body_id for b in self.bodies if not b.static]
         self.moving_ids = np.array(moving, dtype=np.int64)  # (M,) body ids sent by push()
         self._moving_handles = [self.handles[b] for b in moving]
+        self.writer = PoseWriter(server)
+        for handle in self._moving_handles:
+            self.writer.check(handle)
         self._sent_pos = d.xpos[self.moving_ids].copy()  # (M, 3) last poses sent
         self._sent_quat = d.xquat[self.moving_ids].copy()  # (M, 4)
         # bodies whose rotation cannot be seen (the spheres of the contents) never send it
@@ -92,13 +147,14 @@ class SceneStream:
         changed = np.flatnonzero(moved | turned)
         if len(changed) == 0:
             return 0
+        writer = self.writer
         with self.server.atomic():
             for i in changed:
                 handle = self._moving_handles[i]
                 if moved[i]:
-                    handle.position = pos[i]
+                    writer.position(handle, pos[i])
                 if turned[i]:
-                    handle.wxyz = quat[i]
+                    writer.wxyz(handle, quat[i])
         self.server.flush()  # after the atomic block, never inside it
         self._sent_pos[moved] = pos[moved]
         self._sent_quat[turned] = quat[turned]
@@ -118,3 +174,13 @@ def frame_task(server: viser.ViserServer, lower: np.ndarray, upper: np.ndarray,
     cam.look_at = tuple(centre)
     cam.position = tuple(centre + distance * unit)
     cam.up = (0.0, 0.0, 1.0)
+
+
+def hide_gui(server: viser.ViserServer) -> None:
+    """No GUI on a participant's page: no logo, no share button, the panel minimised."""
+    gui = server.gui
+    gui.configure_theme(show_logo=False, show_share_button=False)
+    try:
+        gui.main_panel.minimize()
+    except AttributeError:  # older viser: no main panel handle
+        pass

@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import msgspec
+import numpy as np
 import viser
 import websockets
 import zstandard
@@ -74,6 +75,34 @@ class FrameLog:
         """Frames carrying pose updates that arrived in [start, end] (time.monotonic()), per second."""
         n = sum(1 for t, k in zip(self.arrivals, self.pose_counts) if k and start <= t <= end)
         return n / max(end - start, 1e-9)
+
+
+@dataclass
+class PoseTable:
+    """The latest pose of each scene node a client was sent, as the page shows it:
+    ``positions`` name -> (3,) [m] and ``orientations`` name -> (4,) quaternion (w, x, y,
+    z), relative to the node's parent (the stream's bodies hang from ``/world``, which
+    has no pose of its own). ``updated`` [s, monotonic]: arrival of the last update."""
+
+    positions: dict[str, np.ndarray] = field(default_factory=dict)
+    orientations: dict[str, np.ndarray] = field(default_factory=dict)
+    updated: float | None = None
+
+    def add(self, messages: list[dict[str, Any]], t: float) -> None:
+        for m in messages:
+            kind = m.get("type")
+            if kind == "SetPositionMessage":
+                self.positions[m["name"]] = np.asarray(m["position"], dtype=np.float64)
+                self.updated = t
+            elif kind == "SetOrientationMessage":
+                self.orientations[m["name"]] = np.asarray(m["wxyz"], dtype=np.float64)
+                self.updated = t
+
+    def pose(self, name: str) -> tuple[np.ndarray, np.ndarray] | None:
+        """(position (3,), wxyz (4,)) of node ``name``, or None before both were received."""
+        if name not in self.positions or name not in self.orientations:
+            return None
+        return self.positions[name].copy(), self.orientations[name].copy()
 
 
 def _collect_strings(value: Any, out: set[str]) -> None:

@@ -1,0 +1,85 @@
+"""Helpers of the fault tests: protocols with trials of a chosen length, a page pushing the
+stick in the background, and polling with a deadline."""
+
+from __future__ import annotations
+
+import json
+import threading
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import yaml
+from websockets.sync.client import connect
+
+from app.startup import protocol_text
+
+
+def protocol_file(folder: Path, trial_s: float, name: str = "faults") -> Path:
+    """The short protocol with one training trial of ``trial_s`` [s] per condition."""
+    data = yaml.safe_load(protocol_text("short")[1])
+    data["name"], data["trials"] = name, [{"kind": "training", "duration_s": float(trial_s)}]
+    path = folder / f"{name}.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return path
+
+
+def wait_for(predicate: Callable[[], Any], timeout_s: float, what: str, every_s: float = 0.05) -> Any:
+    end = time.monotonic() + timeout_s
+    while True:
+        value = predicate()
+        if value:
+            return value
+        assert time.monotonic() < end, f"{what}: not within {timeout_s} s"
+        time.sleep(every_s)
+
+
+class Page:
+    """A participant page on the session WebSocket: stick input at 60 Hz from a thread
+    (``axes`` and ``buttons`` may be changed meanwhile), every message kept with its arrival
+    time [s, monotonic]."""
+
+    def __init__(self, base_url: str, token: str) -> None:
+        self.ws = connect(base_url.replace("http", "ws", 1) + f"/ws/session/{token}", open_timeout=30)
+        self.axes = [0.0, 0.0]
+        self.buttons = {"gripper": 0, "reset": 0, "mode": 0}
+        self.sending = threading.Event()
+        self.messages: list[tuple[float, dict]] = []
+        self._stop = threading.Event()
+        self._threads = [threading.Thread(target=self._send, daemon=True),
+                         threading.Thread(target=self._read, daemon=True)]
+        for t in self._threads:
+            t.start()
+
+    def _send(self) -> None:
+        seq, next_at = 0, time.monotonic()
+        while not self._stop.is_set():
+            if self.sending.is_set():
+                try:
+                    self.ws.send(json.dumps({"type": "input", "seq": seq, "t": seq * 16.7, "axes": list(self.axes),
+                                             "buttons": dict(self.buttons)}))
+                except Exception:  # noqa: BLE001 - the socket closed
+                    return
+                seq += 1
+            next_at += 1 / 60
+            time.sleep(max(0.0, next_at - time.monotonic()))
+
+    def _read(self) -> None:
+        try:
+            for raw in self.ws:
+                self.messages.append((time.monotonic(), json.loads(raw)))
+        except Exception:  # noqa: BLE001 - the socket closed
+            pass
+
+    def of(self, kind: str, since: float = -1.0) -> list[dict]:
+        return [m for t, m in list(self.messages) if m.get("type") == kind and t >= since]
+
+    def close(self) -> None:
+        self._stop.set()
+        try:
+            self.ws.close()
+        except Exception:  # noqa: BLE001
+            pass
+        for t in self._threads:
+            t.join(5)
