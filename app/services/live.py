@@ -33,6 +33,7 @@ from app.live.sinks import SampleWriterSink
 from app.live.trial import TrialSummary
 from app.services.conditions import StudyConditions
 from app.services.flow import Flow, Where
+from study_protocol import apply
 
 log = logging.getLogger(__name__)
 
@@ -101,11 +102,12 @@ class LiveHub:
     # --- trials ---------------------------------------------------------------------------
     def start_trial(self, db: Session, participant: Participant, step_id: str) -> Where:
         """Record the start (the rules refuse a wrong step before anything runs), then run it."""
-        runtime = self.runtime(participant.id)
         protocol = self.flow.protocol(db, participant)
         where = self.flow.where(db, participant)
+        apply(where.plan, where.state, "start_trial", step_id)  # a wrong step is refused before any work
         step = where.plan.step(step_id)
-        live_condition = self.conditions.live(protocol.condition(step.condition_id)) if step.condition_id else None
+        live_condition = self.conditions.live(protocol.condition(step.condition_id))
+        runtime = self.runtime(participant.id)
         where, trial_id = self.flow.start_trial(db, participant, step_id)
         self._trial[participant.id] = trial_id
         try:
