@@ -90,11 +90,15 @@ class StickFeeder:
         self._thread = threading.Thread(target=self._run, daemon=True)
 
     def _run(self) -> None:
+        # absolute deadlines, as a display's animation frames: a wait after each send would
+        # make the rate 1 / (period + send time), a client slower than the loop
         start = time.monotonic()
+        deadline = start
         while not self._stop.is_set():
             self.replies += self.channel.receive(input_frame(next(self._seq), self.stick(time.monotonic() - start),
                                                              **self.buttons))
-            self._stop.wait(self.period)
+            deadline += self.period
+            self._stop.wait(max(0.0, deadline - time.monotonic()))
 
     def __enter__(self) -> StickFeeder:
         self._thread.start()
