@@ -10,6 +10,7 @@
 | ``TELEOP_STUDY_ENV`` | ``production``; ``development`` also accepts a weak admin password |
 | ``TELEOP_STUDY_MAP_ROOT`` | the project folder: a condition's ``map: maps/noah`` is relative to it |
 | ``TELEOP_STUDY_PROTOCOL`` | ``default``: the protocol of the study made at the first start |
+| ``TELEOP_STUDY_LIVE_WORKERS`` | ``true``: each live session in a worker process of its own (``false``: threads of the server) |
 
 A well-known or short admin password ("admin", "changeme"...) is refused outside
 development. Left unset, one is generated at the first start, printed once, and
@@ -64,6 +65,7 @@ class Settings(BaseSettings):
     map_root: Path = PROJECT_ROOT
     protocol: str = Field("default", min_length=1)  # a bundled protocol name or a YAML file
     database_wait_s: float = Field(30.0, ge=0)  # how long the start waits for the database to answer
+    live_workers: bool = True  # one process per live session (app.live.worker): the loops use every core
 
     @property
     def is_development(self) -> bool:

@@ -58,7 +58,7 @@ def build_context(settings: Settings) -> ServerContext:
     with db.session() as s:
         conditions.check(flow.protocols.get(s, study_id))
     return ServerContext(settings=settings, db=db, flow=flow, conditions=conditions,
-                         live=LiveHub(db, flow, conditions), study_id=study_id,
+                         live=LiveHub(db, flow, conditions, workers=settings.live_workers), study_id=study_id,
                          demo_store=DemoStore(settings.data_dir / "demos"))
 
 

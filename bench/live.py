@@ -165,7 +165,9 @@ def run_once(sessions: int, seconds: float, *, url: str | None = None, pid: int 
              "tick_p50_ms": max((s["tick_p50_ms"] or 0.0) for s in per_session),
              "tick_p99_ms": max((s["tick_p99_ms"] or 0.0) for s in per_session)}
     summary["server"] = measured.summary() if pid is not None else {}
-    if summary["server"] and summary["rate_hz"]:  # CPU of all the server's threads per session per tick
+    if sampler is not None:
+        summary["server"]["processes"] = sampler.processes  # the server and its session workers
+    if summary["server"].get("cpu_pct_median") is not None and summary["rate_hz"]:  # all its processes
         summary["server"]["cpu_ms_per_session_tick"] = round(
             10.0 * summary["server"]["cpu_pct_median"] / (sessions * summary["rate_hz"]), 3)
     writer = drive["polls"][-1]["sample_writer"]
@@ -204,7 +206,8 @@ def print_table(r: dict[str, Any]) -> None:
               f"{mark(key) if key else ''}")
     if srv:
         print(f"{'server CPU [% of one core]':<38s} {_fmt(srv['cpu_pct_median']):>9s} "
-              f"{_fmt(srv['cpu_pct_max']):>9s}  (max)")
+              f"{_fmt(srv['cpu_pct_max']):>9s}  (max; {srv.get('processes', 1)} processes: the server and "
+              "its session workers)")
         judged = "" if ok.get("rss_growth_pct") is not None else f"(judged on runs >= {MEMORY_JUDGED_AFTER_S:g} s)"
         print(f"{'server RSS growth [%]':<38s} {_fmt(srv['rss_growth_pct'], 2):>9s} {'':>9s}  {'<= 5':<12s} "
               f"{mark('rss_growth_pct')}{judged}")

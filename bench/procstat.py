@@ -1,8 +1,11 @@
-"""CPU and memory of a process from ``/proc`` (Linux), sampled in a background thread.
+"""CPU and memory of a process and its descendants from ``/proc`` (Linux), sampled in a
+background thread.
 
 CPU is user + system time from ``/proc/<pid>/stat`` (all threads), as a percentage
 of one core over each interval; memory is the resident set (RSS) from
-``/proc/<pid>/statm``.
+``/proc/<pid>/statm``. The server runs each live session in a worker process
+(``app.live.worker``), so both are summed over the process tree: a worker counts
+from the first sample that sees it.
 """
 
 from __future__ import annotations
@@ -30,6 +33,32 @@ def rss_bytes(pid: int) -> int:
     """Resident set size of ``pid`` [bytes]."""
     with open(f"/proc/{pid}/statm") as f:
         return int(f.read().split()[1]) * PAGE_BYTES
+
+
+def process_tree(pid: int) -> list[int]:
+    """``pid`` and every descendant still running (from ``/proc/*/task/*/children``)."""
+    out, todo = [], [pid]
+    while todo:
+        p = todo.pop()
+        out.append(p)
+        try:
+            for task in os.listdir(f"/proc/{p}/task"):
+                with open(f"/proc/{p}/task/{task}/children") as f:
+                    todo.extend(int(c) for c in f.read().split())
+        except OSError:
+            continue  # it ended meanwhile
+    return out
+
+
+def tree_usage(pid: int) -> dict[int, tuple[float, int]]:
+    """CPU seconds and RSS [bytes] of each process of ``pid``'s tree (OSError if ``pid`` is gone)."""
+    usage = {pid: (cpu_seconds(pid), rss_bytes(pid))}
+    for p in process_tree(pid)[1:]:
+        try:
+            usage[p] = (cpu_seconds(p), rss_bytes(p))
+        except OSError:
+            pass
+    return usage
 
 
 @dataclass
@@ -61,11 +90,13 @@ class ProcessSamples:
 
 
 class ProcessSampler:
-    """Samples ``pid`` every ``interval_s`` [s] until :meth:`stop`; a vanished process ends it."""
+    """Samples ``pid``'s process tree every ``interval_s`` [s] until :meth:`stop`; a vanished
+    ``pid`` ends it. ``processes``: how many processes the last sample summed."""
 
     def __init__(self, pid: int, interval_s: float = 1.0) -> None:
         self.pid, self.interval_s = pid, interval_s
         self.samples = ProcessSamples()
+        self.processes = 0
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name=f"procstat-{pid}", daemon=True)
 
@@ -75,13 +106,15 @@ class ProcessSampler:
 
     def _run(self) -> None:
         try:
-            last_t, last_cpu = time.monotonic(), cpu_seconds(self.pid)
+            last_t, last = time.monotonic(), tree_usage(self.pid)
             while not self._stop.wait(self.interval_s):
-                t, cpu = time.monotonic(), cpu_seconds(self.pid)
+                t, now = time.monotonic(), tree_usage(self.pid)
+                used = sum(cpu - last[p][0] for p, (cpu, _) in now.items() if p in last)
                 self.samples.times.append(t)
-                self.samples.cpu_pct.append(100.0 * (cpu - last_cpu) / max(t - last_t, 1e-9))
-                self.samples.rss.append(rss_bytes(self.pid))
-                last_t, last_cpu = t, cpu
+                self.samples.cpu_pct.append(100.0 * used / max(t - last_t, 1e-9))
+                self.samples.rss.append(sum(rss for _, rss in now.values()))
+                self.processes = len(now)
+                last_t, last = t, now
         except OSError:
             return  # the process ended
 

@@ -25,6 +25,9 @@ def get_db(request: Request) -> Iterator[Session]:
 
 
 CtxDep = Annotated[ServerContext, Depends(get_ctx)]
+
+#: a row id in a path: what the databases can store (a larger number is a 422, not an overflow)
+RowId = Annotated[int, Path(ge=1, le=2 ** 63 - 1)]
 SessionDep = Annotated[Session, Depends(get_db)]
 
 

@@ -76,6 +76,11 @@ class ControllerFactory:
                     raise ConditionError(f"cannot load the action map in {path}: {exc}") from exc
             return self._maps[key]
 
+    def loaded(self) -> list[Path]:
+        """The map folders loaded so far (a session's worker loads them before it starts)."""
+        with self._lock:
+            return list(self._maps)
+
     def build(self, condition: Condition, state_dim: int = 7) -> Controller:
         """A new controller for ``condition`` on a world whose state x has ``state_dim``
         entries; ConditionError says what is missing or does not fit."""

@@ -16,6 +16,9 @@ class InputError(LiveError, ValueError):
         self.code = code
         self.message = message
 
+    def __reduce__(self):  # pickled to a session's worker process (app.live.worker)
+        return type(self), (self.code, self.message)
+
     def to_message(self) -> dict[str, str]:
         """The error as the JSON object sent back to the client."""
         return {"type": "error", "code": self.code, "message": self.message}

@@ -42,7 +42,10 @@ class LiveSessions:
                 if self._closed:
                     raise SessionClosedError("the live sessions were closed (server shutting down)")
                 if key in self._sessions:
-                    return self._sessions[key]
+                    if getattr(self._sessions[key], "alive", True):
+                        return self._sessions[key]
+                    log.warning("live session %s had stopped; starting a new one", key[:8])
+                    del self._sessions[key]  # its worker died: a fresh one below
                 pending = self._building.get(key)
                 if pending is None:
                     if len(self._sessions) + len(self._building) >= self.max_sessions:

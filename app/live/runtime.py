@@ -129,6 +129,11 @@ class SessionRuntime:
         """The loopback port of this session's viser server (never shown to a client)."""
         return self._server.get_port()
 
+    @property
+    def alive(self) -> bool:
+        """False once the runtime closed."""
+        return not self._closed
+
     def open_input(self) -> InputChannel:
         """An input channel for a new participant connection."""
         if self._closed:
@@ -182,6 +187,10 @@ class SessionRuntime:
             errors = dict(self._errors)
         return {**snap, "frames": self._frames, "loop_errors": errors, "input_refused": self.input.refused,
                 "input_dropped": self.input.dropped, "viewers": viewers}
+
+    def joint_positions(self) -> np.ndarray:
+        """The arm's joint positions now (7,) [rad]: what a check of "did the robot move" reads."""
+        return self.world.joint_positions()
 
     def close(self) -> None:
         """Stop the loop (ending a running trial as ``aborted``) and the viser server."""

@@ -31,7 +31,8 @@ class StudyConditions:
         """What the runtime needs to build the condition's controller for a trial."""
         if condition.kind == "mode_switching":
             return LiveCondition.mode_switching()
-        return LiveCondition("action_map", action_map=self.factory.load(self.map_path(condition)),
+        path = self.map_path(condition)  # a worker process loads it from there
+        return LiveCondition("action_map", map_path=path, action_map=self.factory.load(path),
                              speed_gain=condition.speed_gain)
 
     def check(self, protocol: Protocol, state_dim: int = 7) -> None:

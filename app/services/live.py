@@ -29,6 +29,7 @@ from app.live.control import ControlSeats
 from app.live.heap import freeze_long_lived
 from app.live.registry import LiveSessions
 from app.live.runtime import SessionRuntime
+from app.live.worker import WorkerSessionRuntime
 from app.live.sinks import SampleWriterSink
 from app.live.trial import TrialSummary
 from app.services.conditions import StudyConditions
@@ -45,8 +46,11 @@ TRIAL_END_RETRY_S = 120.0  # how long the end of a trial is retried while the da
 class LiveHub:
     """Runtimes by participant, with the writers that store what they report."""
 
-    def __init__(self, db: Database, flow: Flow, conditions: StudyConditions, max_sessions: int = 16) -> None:
-        self.db, self.flow, self.conditions = db, flow, conditions
+    def __init__(self, db: Database, flow: Flow, conditions: StudyConditions, max_sessions: int = 16,
+                 workers: bool = True) -> None:
+        """workers: each participant's session in a process of its own (:mod:`app.live.worker`);
+        False: in threads of this process (one core for all of them)."""
+        self.db, self.flow, self.conditions, self.workers = db, flow, conditions, workers
         self.samples = storage.SampleWriter(db)
         self.sessions = LiveSessions(self._build, max_sessions=max_sessions)
         self._keys: dict[int, str] = {}  # participant id -> live key
@@ -67,11 +71,13 @@ class LiveHub:
         if special is not None:
             return special()
         pid = self._owner[key]
-        runtime = SessionRuntime(
-            sink=SampleWriterSink(self.samples),
-            on_event=lambda kind, payload: self._queue_event(pid, kind, payload),
-            on_trial_end=lambda summary: self._worker.submit(self._store_trial_end, pid, summary),
-            controllers=self.conditions.factory, name=key[:8])
+        reports = dict(sink=SampleWriterSink(self.samples),
+                       on_event=lambda kind, payload: self._queue_event(pid, kind, payload),
+                       on_trial_end=lambda summary: self._worker.submit(self._store_trial_end, pid, summary),
+                       name=key[:8])
+        if self.workers:  # the maps the server checked at its start, loaded before the first trial
+            return WorkerSessionRuntime(**reports, preload_maps=self.conditions.factory.loaded())
+        runtime = SessionRuntime(**reports, controllers=self.conditions.factory)
         freeze_long_lived()  # the world and viewer live as long as the session (app.live.heap)
         return runtime
 

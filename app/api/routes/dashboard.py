@@ -22,7 +22,7 @@ from fastapi.responses import Response
 from pydantic import Field
 
 from app import storage
-from app.api.deps import CtxDep, CurrentAdmin, SessionDep
+from app.api.deps import CtxDep, CurrentAdmin, RowId, SessionDep
 from app.api.routes.live import live_sessions
 from app.api.schemas import Strict
 
@@ -44,7 +44,7 @@ def qr_code(body: QrIn, _: CurrentAdmin) -> Response:
 
 
 @router.post("/participants/{participant_id}/start-trial")
-def start_trial(participant_id: int, ctx: CtxDep, db: SessionDep, _: CurrentAdmin) -> dict:
+def start_trial(participant_id: RowId, ctx: CtxDep, db: SessionDep, _: CurrentAdmin) -> dict:
     """Start the participant's current trial (409 if their current step is not a trial
     waiting to start)."""
     p = storage.get_participant(db, participant_id=participant_id)

@@ -9,7 +9,7 @@ from fastapi.responses import FileResponse, HTMLResponse
 from starlette.concurrency import run_in_threadpool
 
 from app import storage
-from app.api.deps import CtxDep, CurrentAdmin, SessionDep
+from app.api.deps import CtxDep, CurrentAdmin, RowId, SessionDep
 from analysis.errors import AnalysisError
 
 router = APIRouter(prefix="/api/admin/data", tags=["admin: data"])
@@ -20,7 +20,7 @@ def study_name(db, study_id: int) -> str:
 
 
 @router.get("/studies/{study_id}/export.zip", response_class=FileResponse)
-async def export_zip(study_id: int, ctx: CtxDep, db: SessionDep, background: BackgroundTasks,
+async def export_zip(study_id: RowId, ctx: CtxDep, db: SessionDep, background: BackgroundTasks,
                      _: CurrentAdmin) -> FileResponse:
     """The tidy CSVs of the study (participants, trials, questionnaire, events, samples) and
     their codebook, zipped; pseudonymous codes only."""
@@ -36,7 +36,7 @@ async def export_zip(study_id: int, ctx: CtxDep, db: SessionDep, background: Bac
 
 
 @router.get("/studies/{study_id}/report", response_class=HTMLResponse)
-async def report(study_id: int, ctx: CtxDep, db: SessionDep, _: CurrentAdmin) -> HTMLResponse:
+async def report(study_id: RowId, ctx: CtxDep, db: SessionDep, _: CurrentAdmin) -> HTMLResponse:
     """The analysis report of the study (statistics, figures), as one offline HTML page."""
     from analysis.report import render_report
     from analysis.tables import load_db

@@ -7,7 +7,7 @@ from typing import Literal
 from fastapi import APIRouter
 
 from app import storage
-from app.api.deps import CtxDep, CurrentAdmin, SessionDep
+from app.api.deps import CtxDep, CurrentAdmin, RowId, SessionDep
 from app.api.routes.studies import trial_out
 from app.api.schemas import OverrideIn, TrialOut
 
@@ -32,7 +32,7 @@ def live_sessions(ctx: CtxDep, db: SessionDep, _: CurrentAdmin) -> dict:
 
 
 @router.post("/participants/{participant_id}/trial/{command}", status_code=204)
-def control_trial(participant_id: int, command: Literal["pause", "resume", "abort"], ctx: CtxDep,
+def control_trial(participant_id: RowId, command: Literal["pause", "resume", "abort"], ctx: CtxDep,
                   db: SessionDep, _: CurrentAdmin) -> None:
     """Pause, resume or abort the participant's running trial (an aborted trial is offered again)."""
     storage.get_participant(db, participant_id=participant_id)
@@ -40,7 +40,7 @@ def control_trial(participant_id: int, command: Literal["pause", "resume", "abor
 
 
 @router.post("/trials/{trial_id}/override", response_model=TrialOut)
-def override(trial_id: int, body: OverrideIn, db: SessionDep, admin: CurrentAdmin) -> TrialOut:
+def override(trial_id: RowId, body: OverrideIn, db: SessionDep, admin: CurrentAdmin) -> TrialOut:
     """Correct a trial's outcome; the automatic one is kept beside it, with who, when and why."""
     return trial_out(storage.override_outcome(db, trial_id=trial_id, outcome=body.outcome, by=admin.username,
                                               note=body.note))

@@ -23,7 +23,7 @@ from fastapi import APIRouter, HTTPException, Request
 from fastapi.responses import FileResponse, RedirectResponse, Response
 
 from app import storage
-from app.api.deps import SessionDep, admin_token
+from app.api.deps import RowId, SessionDep, admin_token
 
 router = APIRouter(include_in_schema=False)
 
@@ -96,12 +96,12 @@ def login_page() -> FileResponse:
 
 
 @router.get("/admin/studies/{study_id}")
-def study_page(study_id: int, request: Request, db: SessionDep) -> Response:
+def study_page(study_id: RowId, request: Request, db: SessionDep) -> Response:
     return dashboard_page(request, db, "study.html")
 
 
 @router.get("/admin/participants/{participant_id}")
-def participant_detail_page(participant_id: int, request: Request, db: SessionDep) -> Response:
+def participant_detail_page(participant_id: RowId, request: Request, db: SessionDep) -> Response:
     return dashboard_page(request, db, "participant.html")
 
 

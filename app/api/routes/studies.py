@@ -5,11 +5,11 @@ from __future__ import annotations
 from fastapi import APIRouter, Request
 
 from app import storage
-from app.api.deps import CtxDep, CurrentAdmin, SessionDep
+from app.api.deps import CtxDep, CurrentAdmin, RowId, SessionDep
 from app.api.schemas import EnrolIn, EnrolOut, ParticipantOut, StudyIn, StudyOut, TrialOut, WithdrawIn
 from app.db.models import Participant, Study
 from app.startup import condition_plan, protocol_text
-from study_protocol import parse_protocol
+from study_protocol import bundled_protocols, parse_protocol
 
 router = APIRouter(prefix="/api/admin", tags=["admin: studies"])
 
@@ -38,9 +38,13 @@ def list_studies(ctx: CtxDep, db: SessionDep, _: CurrentAdmin) -> list[StudyOut]
 
 @router.post("/studies", response_model=StudyOut, status_code=201)
 def create_study(body: StudyIn, ctx: CtxDep, db: SessionDep, _: CurrentAdmin) -> StudyOut:
-    """A new study from a bundled protocol (``protocol``) or a protocol file's text."""
+    """A new study from a bundled protocol (``protocol``) or a protocol file's text
+    (``protocol_yaml``). A request never names a file of the server."""
     if (body.protocol is None) == (body.protocol_yaml is None):
         raise storage.InvalidValueError("give either protocol (a bundled name) or protocol_yaml")
+    if body.protocol is not None and body.protocol not in bundled_protocols():
+        raise storage.InvalidValueError(f"protocol must be a bundled protocol ({', '.join(bundled_protocols())}); "
+                                        "send a protocol file's text as protocol_yaml")
     name, text = (protocol_text(body.protocol) if body.protocol is not None
                   else ("uploaded", body.protocol_yaml))
     protocol = parse_protocol(text, f"protocol of study {body.name!r}")
@@ -50,13 +54,13 @@ def create_study(body: StudyIn, ctx: CtxDep, db: SessionDep, _: CurrentAdmin) ->
 
 
 @router.get("/studies/{study_id}/participants", response_model=list[ParticipantOut])
-def list_participants(study_id: int, ctx: CtxDep, db: SessionDep, _: CurrentAdmin) -> list[ParticipantOut]:
+def list_participants(study_id: RowId, ctx: CtxDep, db: SessionDep, _: CurrentAdmin) -> list[ParticipantOut]:
     storage.get_study(db, study_id=study_id)
     return [participant_out(ctx, db, p) for p in storage.list_participants(db, study_id=study_id)]
 
 
 @router.post("/studies/{study_id}/participants", response_model=EnrolOut, status_code=201)
-def enrol(study_id: int, body: EnrolIn, request: Request, ctx: CtxDep, db: SessionDep,
+def enrol(study_id: RowId, body: EnrolIn, request: Request, ctx: CtxDep, db: SessionDep,
           _: CurrentAdmin) -> EnrolOut:
     """Enrol the next participant: the counterbalanced order is drawn by enrolment index."""
     protocol = ctx.flow.protocols.get(db, study_id)
@@ -68,18 +72,18 @@ def enrol(study_id: int, body: EnrolIn, request: Request, ctx: CtxDep, db: Sessi
 
 
 @router.get("/participants/{participant_id}", response_model=ParticipantOut)
-def get_participant(participant_id: int, ctx: CtxDep, db: SessionDep, _: CurrentAdmin) -> ParticipantOut:
+def get_participant(participant_id: RowId, ctx: CtxDep, db: SessionDep, _: CurrentAdmin) -> ParticipantOut:
     return participant_out(ctx, db, storage.get_participant(db, participant_id=participant_id))
 
 
 @router.get("/participants/{participant_id}/trials", response_model=list[TrialOut])
-def participant_trials(participant_id: int, db: SessionDep, _: CurrentAdmin) -> list[TrialOut]:
+def participant_trials(participant_id: RowId, db: SessionDep, _: CurrentAdmin) -> list[TrialOut]:
     storage.get_participant(db, participant_id=participant_id)
     return [trial_out(t) for t in storage.list_trials(db, participant_id=participant_id)]
 
 
 @router.post("/participants/{participant_id}/withdraw", response_model=ParticipantOut)
-def withdraw(participant_id: int, body: WithdrawIn, ctx: CtxDep, db: SessionDep,
+def withdraw(participant_id: RowId, body: WithdrawIn, ctx: CtxDep, db: SessionDep,
              admin: CurrentAdmin) -> ParticipantOut:
     """Withdraw a participant: a running trial stops and is kept as aborted; their data stay."""
     p = storage.get_participant(db, participant_id=participant_id)

@@ -43,7 +43,7 @@ def test_hostile_frames_are_refused_and_the_robot_stays_still(app_client):  # no
         state = client.post(f"/api/p/{token}/trials/c1.trial1/start").json()
         assert state["running"]
         runtime = app.state.ctx.live.existing(participant["id"])
-        q0 = runtime.world.joint_positions().copy()
+        q0 = runtime.joint_positions().copy()
         errors = {}
         for name, raw in HOSTILE.items():
             ws.send_text(raw)
@@ -56,7 +56,7 @@ def test_hostile_frames_are_refused_and_the_robot_stays_still(app_client):  # no
         for name, msg in errors.items():
             assert msg["message"] and msg["code"], name
         time.sleep(0.3)
-        np.testing.assert_allclose(runtime.world.joint_positions(), q0, atol=1e-3)
+        np.testing.assert_allclose(runtime.joint_positions(), q0, atol=1e-3)
         # a flood: far more than the limit in a moment; excess dropped with one warning
         for i in range(600):
             ws.send_text(frame(seq=100 + i, axes=[0.0, 0.0]))
@@ -71,5 +71,5 @@ def test_hostile_frames_are_refused_and_the_robot_stays_still(app_client):  # no
             if msg["type"] == "status":
                 statuses.append(msg)
         assert statuses[-1]["running"] or statuses[-1]["t_left"] is None
-        assert np.linalg.norm(runtime.world.joint_positions() - q0) > 1e-3
+        assert np.linalg.norm(runtime.joint_positions() - q0) > 1e-3
         assert runtime.stats()["loop_errors"] == {}

@@ -1,0 +1,411 @@
+"""A live session in a worker process of its own, with the interface of :class:`SessionRuntime`.
+
+One server process cannot run many sessions at 60 Hz: each tick holds the
+interpreter lock for a few milliseconds of Python (controller, physics glue,
+detectors, the viser frame), so eight sessions need more than the one core a
+process can use. :class:`WorkerSessionRuntime` runs the whole session (world,
+loop, viser server) in a child process started with ``spawn`` and talks to it
+over one duplex pipe:
+
+- to the worker: the participant's input (the :class:`InputChannel` parses and
+  validates each frame here, in the server; only the accepted calls on the input
+  state cross), the trial commands and the requests for loop statistics;
+- from the worker, in order, every ``BATCH_PERIOD_S`` or at once after an event:
+  the samples, events and trial ends the loop reported, and its status.
+
+Order matters: a trial's samples reach the sink before its end reaches
+``on_trial_end``, so the end is stored after the samples, as in one process. The
+clocks agree (``time.monotonic`` is one clock for every process on a machine), so
+the input-to-flush latency includes the pipe. The viser server listens on a
+loopback port of the worker, which the relay reaches as before.
+
+A worker that dies (killed, out of memory) closes the runtime: commands fail
+with :class:`SessionClosedError`, :attr:`alive` turns False and the registry
+builds a new one on the next connection; a trial that was running is reported
+to ``on_trial_end`` as ``aborted`` with what the server had heard of it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import logging
+import multiprocessing
+import os
+import queue
+import threading
+import time
+from concurrent.futures import Future
+from multiprocessing.connection import Connection
+from pathlib import Path
+from typing import Any
+
+from app.live.channel import InputChannel
+from app.live.conditions import Condition, ControllerFactory
+from app.live.errors import ConditionError, LiveError, SessionClosedError
+from app.live.runtime import EventCallback, RuntimeConfig, SessionRuntime, TrialEndCallback
+from app.live.sinks import SampleSink
+from app.live.trial import SUBTASKS, TrialClock, TrialSummary
+
+log = logging.getLogger(__name__)
+
+BATCH_PERIOD_S = 0.05  # how often the worker sends its samples and status [s]
+START_TIMEOUT_S = 60.0  # importing, building the world and its meshes take about 2 s
+REPLY_TIMEOUT_S = 5.0
+
+# the writes an InputChannel makes to its InputState; only these cross to the worker
+INPUT_CALLS = frozenset({"set_input", "refuse", "drop", "set_hidden", "set_rtt", "release", "hand_over"})
+
+
+class RemoteInputState:
+    """The server's side of the worker's :class:`~app.live.channel.InputState`: an
+    :class:`InputChannel` writes to it as to the real one, and each call is sent on."""
+
+    clock = staticmethod(time.monotonic)
+
+    def __init__(self, send: Any) -> None:
+        self._send = send
+        self.closed = False
+
+    def __getattr__(self, name: str) -> Any:
+        if name not in INPUT_CALLS:
+            raise AttributeError(name)
+
+        def call(*args: Any) -> None:
+            self._send(("input", name, args))
+
+        return call
+
+
+class WorkerSessionRuntime:
+    """A :class:`SessionRuntime` in a child process (see the module docstring). The
+    constructor returns once the worker's world and viser server run; RuntimeError
+    (with the worker's reason) if it cannot start."""
+
+    def __init__(self, *, sink: SampleSink | None = None, on_event: EventCallback | None = None,
+                 on_trial_end: TrialEndCallback | None = None, config: RuntimeConfig = RuntimeConfig(),
+                 name: str = "session", preload_maps: list[str | Path] = (),
+                 start_timeout_s: float = START_TIMEOUT_S) -> None:
+        """preload_maps: map folders the worker loads before it reports ready, so that no
+        trial waits for a map to load (about 1 s for the first: the models package)."""
+        self.config, self.name = config, name
+        self._sink, self._on_event, self._on_trial_end = sink, on_event, on_trial_end
+        self.last_summary: TrialSummary | None = None
+        self._send_lock = threading.Lock()
+        self._pending: dict[int, Future] = {}
+        self._ids = itertools.count(1)
+        self._closed = False
+        self._dead = False
+        self._running_trial: int | None = None  # as far as the server has heard
+        self._heard: dict[str, Any] = {"resets": 0, "gripper_toggles": 0, "subtasks": dict.fromkeys(SUBTASKS)}
+        self._status: dict[str, Any] = {"t_left": None, "subtasks": dict.fromkeys(SUBTASKS), "mode": None,
+                                        "latency_ms": None, "running": False, "paused": False}
+        ctx = multiprocessing.get_context("spawn")  # never fork a server's threads
+        self._conn, child = ctx.Pipe(duplex=True)
+        self.input = RemoteInputState(self._send)
+        self._process = ctx.Process(target=worker_main, args=(child, config, name, dict(os.environ),
+                                                                 [str(p) for p in preload_maps]),
+                                    name=f"live-{name}", daemon=True)
+        self._process.start()
+        child.close()
+        try:
+            if not self._conn.poll(start_timeout_s):
+                raise RuntimeError(f"the live session worker did not start within {start_timeout_s:.0f} s")
+            hello = self._conn.recv()
+        except (EOFError, OSError) as exc:
+            self._kill()
+            raise RuntimeError(f"the live session worker exited while starting (exit code "
+                               f"{self._process.exitcode})") from exc
+        except BaseException:
+            self._kill()
+            raise
+        if hello[0] != "ready":
+            self._kill()
+            raise RuntimeError(f"the live session worker could not start: {hello[1]}")
+        self.port: int = hello[1]
+        self.pid: int = self._process.pid
+        self._reader = threading.Thread(target=self._read, name=f"live-{name}-reader", daemon=True)
+        self._reader.start()
+
+    # --- the interface of SessionRuntime --------------------------------------------------
+    @property
+    def alive(self) -> bool:
+        """False once the runtime closed or its worker died."""
+        return not self._closed and not self._dead
+
+    def open_input(self) -> InputChannel:
+        if not self.alive:
+            raise SessionClosedError("this live session has ended")
+        return InputChannel(self.input, self.config.max_messages_per_s, self.config.max_presses)  # type: ignore[arg-type]
+
+    def start_trial(self, trial_id: int, duration_s: float, condition: Condition) -> Future:
+        """As :meth:`SessionRuntime.start_trial`; a map goes by its folder (``map_path``),
+        which the worker loads (once per worker). ConditionError from the worker comes
+        through the future."""
+        TrialClock(duration_s, 0.0)  # validates the duration before anything is sent
+        if condition.map_path is not None:
+            condition = dataclasses.replace(condition, action_map=None)
+        elif condition.action_map is not None:
+            raise ConditionError("a live session in a worker process needs the map's folder (map_path), "
+                                 "not a loaded map")
+        return self._request("start", (int(trial_id), float(duration_s), condition))
+
+    def pause(self) -> Future:
+        return self._request("pause")
+
+    def resume(self) -> Future:
+        return self._request("resume")
+
+    def abort(self) -> Future:
+        return self._request("abort")
+
+    def status(self) -> dict[str, Any]:
+        out = dict(self._status)
+        out["subtasks"] = dict(out["subtasks"])
+        return out
+
+    def status_message(self) -> dict[str, Any]:
+        return {"type": "status", **self.status()}
+
+    def stats(self) -> dict[str, Any]:
+        """The worker's loop statistics (as :meth:`SessionRuntime.stats`) and its pid;
+        SessionClosedError if it is gone, TimeoutError if it does not answer."""
+        stats = self._request("stats").result(REPLY_TIMEOUT_S)
+        return {**stats, "worker_pid": self.pid}
+
+    def joint_positions(self) -> Any:
+        """The arm's joint positions now (7,) [rad], from the worker."""
+        return self._request("joint_positions").result(REPLY_TIMEOUT_S)
+
+    def close(self) -> None:
+        """Stop the worker (a running trial ends as ``aborted`` and is reported first)."""
+        with self._send_lock:
+            if self._closed:
+                return
+            self._closed = True
+            self.input.closed = True
+            try:
+                self._conn.send(("close",))
+            except (OSError, ValueError):
+                pass
+        self._reader.join(timeout=10.0)  # the worker's last batch, then its end of the pipe closes
+        self._process.join(timeout=5.0)
+        if self._process.is_alive():
+            log.error("live session worker %s did not stop; killing it", self.name)
+            self._kill()
+        self._fail_pending()
+
+    def __enter__(self) -> WorkerSessionRuntime:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # --- the pipe ---------------------------------------------------------------------------
+    def _send(self, message: tuple) -> None:
+        with self._send_lock:
+            if self._dead:
+                raise SessionClosedError("the live session's worker has stopped")
+            try:
+                self._conn.send(message)
+            except (OSError, ValueError) as exc:
+                raise SessionClosedError("the live session's worker has stopped") from exc
+
+    def _request(self, kind: str, payload: Any = None) -> Future:
+        future: Future = Future()
+        rid = next(self._ids)
+        self._pending[rid] = future
+        try:
+            if self._closed:
+                raise SessionClosedError("this live session has ended")
+            self._send(("request", rid, kind, payload))
+        except SessionClosedError as exc:
+            self._pending.pop(rid, None)
+            future.set_exception(exc)
+        return future
+
+    def _read(self) -> None:
+        """The server's reader of the worker's messages, until the worker closes its end."""
+        try:
+            while True:
+                message = self._conn.recv()
+                if message[0] == "batch":
+                    self._deliver(message[1])
+                    self._status = message[2]
+                elif message[0] == "reply":
+                    _, rid, error, value = message
+                    future = self._pending.pop(rid, None)
+                    if future is not None:
+                        future.set_exception(error) if error is not None else future.set_result(value)
+        except (EOFError, OSError):
+            pass
+        except Exception:  # noqa: BLE001 - a broken message: the worker is unusable
+            log.exception("live session worker %s sent a broken message", self.name)
+        self._dead = True
+        if not self._closed:
+            log.error("live session worker %s (pid %s) stopped unexpectedly (exit code %s)", self.name,
+                      self.pid, self._process.exitcode)
+            self._report_lost_trial()
+        self._fail_pending()
+        self._status = {**self._status, "running": False, "paused": False, "t_left": None}
+
+    def _deliver(self, items: list[tuple]) -> None:
+        for item in items:
+            kind = item[0]
+            try:
+                if kind == "sample":
+                    if self._sink is not None:
+                        self._sink.append(item[1])
+                elif kind == "event":
+                    self._hear(item[1], item[2])
+                    if self._on_event is not None:
+                        self._on_event(item[1], item[2])
+                elif kind == "trial_end":
+                    self.last_summary, self._running_trial = item[1], None
+                    if self._on_trial_end is not None:
+                        self._on_trial_end(item[1])
+            except Exception:  # noqa: BLE001 - as the loop's callbacks: logged, never fatal
+                log.exception("live session %s: handling the worker's %s failed", self.name, kind)
+
+    def _hear(self, kind: str, payload: dict[str, Any]) -> None:
+        """Keep what a lost worker's trial end would need."""
+        if kind == "trial_start":
+            self._running_trial = payload["trial_id"]
+            self._heard = {"resets": 0, "gripper_toggles": 0, "subtasks": dict.fromkeys(SUBTASKS),
+                           "duration_s": payload["duration_s"]}
+        elif kind == "reset":
+            self._heard["resets"] = payload["count"]
+        elif kind == "gripper":
+            self._heard["gripper_toggles"] += 1
+        elif kind == "subtask":
+            self._heard["subtasks"][payload["name"]] = payload["t"]
+
+    def _report_lost_trial(self) -> None:
+        if self._running_trial is None:
+            return
+        h = self._heard
+        summary = TrialSummary(trial_id=self._running_trial, reason="aborted", duration_s=h.get("duration_s", 0.0),
+                               elapsed_s=0.0, resets=h["resets"], gripper_toggles=h["gripper_toggles"],
+                               mode_switches=0, subtasks=dict(h["subtasks"]), samples=0)
+        self._deliver([("event", "worker_lost", {"trial_id": self._running_trial}), ("trial_end", summary)])
+
+    def _fail_pending(self) -> None:
+        while self._pending:
+            _, future = self._pending.popitem()
+            if not future.done():
+                future.set_exception(SessionClosedError("the live session's worker has stopped"))
+
+    def _kill(self) -> None:
+        self._dead = True
+        if self._process.is_alive():
+            self._process.kill()
+        self._process.join(timeout=5.0)
+
+
+# --- the worker process -------------------------------------------------------------------
+class _Outbox:
+    """The worker's side: what the loop reports, kept in order until the next batch."""
+
+    def __init__(self) -> None:
+        self.items: queue.SimpleQueue[tuple] = queue.SimpleQueue()
+        self.urgent = threading.Event()
+
+    def append(self, sample: dict[str, Any]) -> None:  # the SampleSink of the worker's runtime
+        self.items.put(("sample", sample))
+
+    def event(self, kind: str, payload: dict[str, Any]) -> None:
+        self.items.put(("event", kind, payload))
+        self.urgent.set()
+
+    def trial_end(self, summary: TrialSummary) -> None:
+        self.items.put(("trial_end", summary))
+        self.urgent.set()
+
+    def drain(self) -> list[tuple]:
+        out = []
+        while True:
+            try:
+                out.append(self.items.get_nowait())
+            except queue.Empty:
+                return out
+
+
+def worker_main(conn: Connection, config: RuntimeConfig, name: str, environ: dict[str, str],
+                preload_maps: list[str]) -> None:
+    """The worker process: one :class:`SessionRuntime`, driven by the server's messages."""
+    os.environ.update(environ)
+    outbox = _Outbox()
+    send_lock = threading.Lock()
+
+    def send(message: tuple) -> None:
+        with send_lock:
+            conn.send(message)
+
+    try:
+        controllers = ControllerFactory()
+        for path in preload_maps:
+            controllers.load(path)
+        runtime = SessionRuntime(sink=outbox, on_event=outbox.event, on_trial_end=outbox.trial_end,
+                                 config=config, name=name, controllers=controllers)
+    except BaseException as exc:  # noqa: BLE001 - told to the server, which raises it
+        conn.send(("failed", f"{type(exc).__name__}: {exc}"))
+        return
+    send(("ready", runtime.port))
+    stop = threading.Event()
+
+    def push() -> None:
+        while not stop.is_set():
+            outbox.urgent.wait(BATCH_PERIOD_S)
+            outbox.urgent.clear()
+            try:
+                send(("batch", outbox.drain(), runtime.status()))
+            except (OSError, ValueError):  # the server is gone; the main thread sees it too
+                return
+
+    pusher = threading.Thread(target=push, name="live-outbox", daemon=True)
+    pusher.start()
+    try:
+        while True:
+            try:
+                message = conn.recv()
+            except (EOFError, OSError):  # the server is gone
+                break
+            if message[0] == "close":
+                break
+            if message[0] == "input":
+                getattr(runtime.input, message[1])(*message[2])
+            elif message[0] == "request":
+                _answer(runtime, send, *message[1:])
+    finally:
+        runtime.close()
+        stop.set()
+        pusher.join(timeout=5.0)
+        try:
+            send(("batch", outbox.drain(), runtime.status()))
+        except (OSError, ValueError):
+            pass
+        conn.close()
+
+
+def _answer(runtime: SessionRuntime, send: Any, rid: int, kind: str, payload: Any) -> None:
+    """Run one request; its reply is sent when the loop has done it."""
+    def reply(error: BaseException | None, value: Any = None) -> None:
+        try:
+            send(("reply", rid, error, value))
+        except (OSError, ValueError):
+            pass
+
+    try:
+        if kind in ("stats", "joint_positions"):  # read-only: answered at once
+            reply(None, getattr(runtime, kind)())
+            return
+        if kind == "start":
+            future = runtime.start_trial(*payload)
+        elif kind in ("pause", "resume", "abort"):
+            future = getattr(runtime, kind)()
+        else:
+            raise LiveError(f"unknown request {kind!r}")
+    except Exception as exc:  # noqa: BLE001 - goes back to the caller's future
+        reply(exc)
+        return
+    future.add_done_callback(lambda f: reply(f.exception()))
