@@ -85,8 +85,13 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
     @app.get("/api/health", tags=["health"])
     def health() -> dict:
+        """The server answers (ok); whether its database does now; the live sessions; the
+        sample writer's state and the samples it holds until the database takes them.
+        The dashboard polls it to warn the experimenter of an outage."""
         ctx = app.state.ctx
-        return {"ok": True, "database": ctx.db.backend, "live_sessions": len(ctx.live.sessions),
-                "sample_writer": ctx.live.writer_status()["state"]}
+        writer = ctx.live.writer_status()
+        return {"ok": True, "database": ctx.db.backend, "database_reachable": ctx.db.reachable(),
+                "live_sessions": len(ctx.live.sessions), "sample_writer": writer["state"],
+                "samples_pending": writer["pending"], "failing_since": writer["failing_since"]}
 
     return app

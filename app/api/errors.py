@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import logging
+
 from fastapi import FastAPI, Request
 from fastapi.responses import JSONResponse
+from sqlalchemy.exc import DBAPIError, OperationalError
 
 from app import storage
 from app.live.errors import ConditionError, LiveError
@@ -26,6 +29,12 @@ _STATUS: list[tuple[type[Exception], int]] = [
 ]
 
 
+log = logging.getLogger(__name__)
+
+DATABASE_AWAY = ("the database cannot be reached right now (or is busy); nothing was changed. Running "
+                 "trials go on and keep their samples; try again in a moment")
+
+
 def status_of(exc: Exception) -> int:
     for kind, code in _STATUS:
         if isinstance(exc, kind):
@@ -42,3 +51,16 @@ def install_error_handlers(app: FastAPI) -> None:
 
     for kind in (storage.StorageError, ProtocolError, LiveError, DemoError):
         app.add_exception_handler(kind, handle)
+
+    async def database_away(_request: Request, exc: Exception) -> JSONResponse:
+        """The database away or busy (stopped, the network gone, SQLite locked: the driver's
+        OperationalError, or a connection lost mid-request) is a 503 that a page can explain
+        and retry, not an internal error; any other driver error stays a 500."""
+        if isinstance(exc, OperationalError) or (isinstance(exc, DBAPIError) and exc.connection_invalidated):
+            log.warning("a request found the database away: %s", str(exc).splitlines()[0][:200])
+            return JSONResponse({"detail": DATABASE_AWAY}, status_code=503, headers={"Retry-After": "2"})
+        log.exception("database error", exc_info=exc)
+        return JSONResponse({"detail": "Internal Server Error"}, status_code=500)
+
+    app.add_exception_handler(DBAPIError, database_away)
+

@@ -131,6 +131,15 @@ class Database:
         with self.sessionmaker() as session:
             yield session
 
+    def reachable(self) -> bool:
+        """Does the database answer a trivial query now? (Within the connection timeout.)"""
+        try:
+            with self.engine.connect() as connection:
+                connection.exec_driver_sql("SELECT 1")
+            return True
+        except Exception:  # noqa: BLE001 - any failure means "not now"
+            return False
+
     def dispose(self) -> None:
         """Close every pooled connection."""
         self.engine.dispose()

@@ -8,7 +8,6 @@ import csv
 import io
 import json
 import re
-import time
 import zipfile
 
 import pytest

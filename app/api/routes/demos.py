@@ -3,17 +3,16 @@
 from __future__ import annotations
 
 import asyncio
-import contextlib
 import json
 from typing import Literal
 
-from fastapi import APIRouter, HTTPException, WebSocket, WebSocketDisconnect
+from fastapi import APIRouter, HTTPException, WebSocket
 from pydantic import Field
 
 from app import storage
 from app.api.deps import ADMIN_COOKIE, CtxDep, CurrentAdmin
+from app.api.live_socket import serve_live_socket
 from app.api.schemas import Strict
-from app.live.errors import LiveError
 from app.services.demos import DemoError, DemoSession, check_name, summary
 
 router = APIRouter(tags=["admin: demonstrations and maps"])
@@ -125,29 +124,7 @@ async def demo_socket(websocket: WebSocket, key: str) -> None:
         return
     await websocket.accept()
     runtime = await asyncio.to_thread(lambda: ctx.demos.runtime)
-    channel = runtime.open_input()
-
-    async def send_status() -> None:
-        while True:
-            await websocket.send_text(json.dumps(runtime.status_message()))
-            await asyncio.sleep(0.1)
-
-    sender = asyncio.create_task(send_status())
-    try:
-        while True:
-            message = await websocket.receive()
-            if message["type"] == "websocket.disconnect":
-                break
-            raw = message.get("text")
-            for reply in channel.receive(raw if raw is not None else message.get("bytes") or b""):
-                await websocket.send_text(json.dumps(reply))
-    except (WebSocketDisconnect, LiveError, RuntimeError):
-        pass
-    finally:
-        channel.close()
-        sender.cancel()
-        with contextlib.suppress(asyncio.CancelledError, Exception):
-            await sender
+    await serve_live_socket(websocket, runtime, runtime.open_input())
 
 
 __all__ = ["router", "DemoError"]

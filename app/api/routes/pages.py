@@ -5,7 +5,9 @@ experimenter's dashboard.
   participant is, so a reload or a new tab picks up there);
 - ``/admin/login`` and the dashboard pages under ``/admin/...``; a dashboard page
   asked for without a valid login is answered with a redirect to the login, which
-  comes back to the page afterwards (``?next=``);
+  comes back to the page afterwards (``?next=``). Dashboard pages are Jinja2
+  templates that extend ``frontend/admin/_base.html`` (the head, header and
+  navigation, written once);
 - ``/static/...``: the CSS and JavaScript modules (no build step, nothing from
   elsewhere: the pages work offline).
 
@@ -19,8 +21,9 @@ import mimetypes
 from pathlib import Path
 from urllib.parse import quote
 
+import jinja2
 from fastapi import APIRouter, HTTPException, Request
-from fastapi.responses import FileResponse, RedirectResponse, Response
+from fastapi.responses import FileResponse, HTMLResponse, RedirectResponse, Response
 
 from app import storage
 from app.api.deps import RowId, SessionDep, admin_token
@@ -44,6 +47,19 @@ DASHBOARD = {
     "demonstrations": "demonstrations.html",
     "data": "data.html",
 }
+
+
+_TEMPLATES = jinja2.Environment(loader=jinja2.FileSystemLoader(FRONTEND / "admin"), autoescape=True,
+                                undefined=jinja2.StrictUndefined)
+
+
+def dashboard_template(name: str) -> HTMLResponse:
+    """A dashboard page rendered from its template (``frontend/admin/NAME``)."""
+    try:
+        html = _TEMPLATES.get_template(name).render()
+    except jinja2.TemplateNotFound:
+        raise HTTPException(500, f"the page admin/{name} is missing from frontend/") from None
+    return HTMLResponse(html, headers=PAGE_HEADERS)
 
 
 def page(name: str) -> FileResponse:
@@ -70,7 +86,7 @@ def dashboard_page(request: Request, db, name: str) -> Response:
         target = request.url.path + (f"?{request.url.query}" if request.url.query else "")
         return RedirectResponse(f"/admin/login?next={quote(target, safe='')}", status_code=303,
                                 headers={"Cache-Control": "no-store"})
-    return page(f"admin/{name}")
+    return dashboard_template(name)
 
 
 @router.get("/")

@@ -16,20 +16,16 @@ does not take control back and forth.
 from __future__ import annotations
 
 import asyncio
-import contextlib
-import json
 import logging
 
-from fastapi import APIRouter, WebSocket, WebSocketDisconnect
+from fastapi import APIRouter, WebSocket
 
 from app import storage
+from app.api.live_socket import serve_live_socket
 from app.live.control import control_message
-from app.live.errors import LiveError
 
 log = logging.getLogger(__name__)
 router = APIRouter()
-
-STATUS_PERIOD_S = 0.1
 
 
 @router.websocket("/ws/session/{token}")
@@ -56,32 +52,8 @@ async def session_socket(websocket: WebSocket, token: str) -> None:
         (channel.activate if active else channel.deactivate)()
         loop.call_soon_threadsafe(outbox.put_nowait, control_message(active))
 
-    async def send_status() -> None:
-        while True:
-            await websocket.send_text(json.dumps(runtime.status_message()))
-            try:  # the next status after STATUS_PERIOD_S, a control message at once
-                message = await asyncio.wait_for(outbox.get(), STATUS_PERIOD_S)
-            except asyncio.TimeoutError:
-                continue
-            await websocket.send_text(json.dumps(message))
-
     seat = ctx.live.seats.join(pid, control_changed)
-    sender = asyncio.create_task(send_status())
     try:
-        while True:
-            message = await websocket.receive()
-            if message["type"] == "websocket.disconnect":
-                break
-            raw = message.get("text")
-            if raw is None:
-                raw = message.get("bytes") or b""
-            for r in channel.receive(raw):  # validates (size, JSON, ranges) and refuses bad frames
-                await websocket.send_text(json.dumps(r))
-    except (WebSocketDisconnect, LiveError, RuntimeError):
-        pass
+        await serve_live_socket(websocket, runtime, channel, outbox)  # closes the channel: the robot stops
     finally:
-        channel.close()  # the controlling connection gone: the robot stops
         ctx.live.seats.leave(seat)  # ... until the newest remaining one sends input
-        sender.cancel()
-        with contextlib.suppress(asyncio.CancelledError, Exception):
-            await sender

@@ -142,10 +142,28 @@ class App {
       this.socket = new SessionSocket(this.token);
       this.socket.addEventListener("open", () => this.refresh());
       this.socket.addEventListener("ended", () => this.refresh());
+      this.socket.addEventListener("control", (event) => this.setOtherTab(event.detail));
       this.socket.start();
     } else if (!need && this.socket) {
       this.socket.close();
       this.socket = null;
+      this.setOtherTab({ active: true, message: null });
+    }
+  }
+
+  /** Another tab of this link controls the robot (the server's "control" message): say so
+   * above the page until this tab has control again. */
+  setOtherTab({ active, message }) {
+    let banner = document.getElementById("other-tab");
+    if (!active) {
+      if (!banner) {
+        banner = h("p", { id: "other-tab", class: "error", role: "alert" });
+        document.body.insertBefore(banner, this.main);
+      }
+      banner.textContent = message;
+    } else if (banner) {
+      banner.remove();
+      if (message) announce(message);
     }
   }
 

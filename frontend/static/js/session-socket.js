@@ -8,7 +8,9 @@
 // when the page is hidden (the robot stops). Reconnects by itself after a drop, with a
 // growing pause (0.5 s up to 5 s); a connection that stays silent for 3 s counts as dropped.
 // Events: "change" (state: connecting | open | reconnecting | closed), "status" (detail: the
-// server's status message), "open", "ended" (the server refused the link or the session).
+// server's status message), "control" (detail: {active, message}: another tab of this link
+// took control, or this one has it back), "open", "ended" (the server refused the link or
+// the session).
 
 const PING_EVERY_MS = 1000;
 const SILENT_MS = 3000;
@@ -85,6 +87,8 @@ export class SessionSocket extends EventTarget {
         this.rttMs = Math.max(0, performance.now() - msg.t);
       } else if (msg.type === "status") {
         this.dispatchEvent(new CustomEvent("status", { detail: msg }));
+      } else if (msg.type === "control" && typeof msg.active === "boolean") {
+        this.dispatchEvent(new CustomEvent("control", { detail: msg }));
       } else if (msg.type === "error") {
         console.warn("the server refused a message:", msg.code, msg.message);
       }

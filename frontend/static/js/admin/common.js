@@ -1,5 +1,6 @@
 // What every dashboard page shares: the API with a redirect to the login on 401, the
-// logged-in user in the header, logging out, and small formatting helpers.
+// logged-in user in the header, logging out, a banner while the server or its database is
+// away (polling /api/health), and small formatting helpers.
 
 import { api, ApiError } from "../api.js";
 
@@ -18,8 +19,55 @@ export async function adminApi(method, path, body = undefined) {
   }
 }
 
-/** Check the login, show who is logged in, wire "Log out". */
+const HEALTH_EVERY_MS = 2000;
+
+/** What the experimenter should know of the server's health now, or null when all is well. */
+export function healthProblem(health) {
+  if (health === null) {
+    return "The study server does not answer. Live sessions on it may have stopped; this page keeps trying.";
+  }
+  const pending = health.samples_pending ? ` ${health.samples_pending} samples are waiting to be written.` : "";
+  const since = health.failing_since ? ` (since ${new Date(health.failing_since).toLocaleTimeString()})` : "";
+  if (!health.database_reachable) {
+    return `The database cannot be reached${since}. Running trials go on: their samples are kept in memory ` +
+      `and written when it is back; nothing else can be saved meanwhile.${pending}`;
+  }
+  if (health.sample_writer !== "ok") {
+    return `The sample writer is ${health.sample_writer}${since}: the database does not take samples yet.${pending}`;
+  }
+  return null;
+}
+
+/** A banner above the page while /api/health reports a problem (polled every 2 s). */
+export function watchHealth() {
+  let banner = null;
+  const show = (text) => {
+    if (text && !banner) {
+      banner = document.createElement("p");
+      banner.id = "health";
+      banner.className = "error";
+      banner.setAttribute("role", "alert");
+      const main = document.getElementById("main");  // below the header, above the page
+      document.body.insertBefore(banner, main && main.parentNode === document.body ? main : document.body.firstChild);
+    }
+    if (text) banner.textContent = text;
+    else if (banner) { banner.remove(); banner = null; }
+  };
+  const poll = async () => {
+    let health = null;
+    try {
+      const r = await fetch("/api/health", { cache: "no-store" });
+      if (r.ok) health = await r.json();
+    } catch (err) { /* the server is away: health stays null */ }
+    show(healthProblem(health));
+  };
+  poll();
+  return setInterval(poll, HEALTH_EVERY_MS);
+}
+
+/** Check the login, show who is logged in, wire "Log out", watch the server's health. */
 export async function startPage() {
+  watchHealth();
   const me = await adminApi("GET", "/api/admin/me");
   const who = document.getElementById("who");
   if (who) who.textContent = me.username;

@@ -18,7 +18,8 @@ function stateText(s) {
 
 function trialText(s) {
   if (s.kind !== "trial") return s.kind ? `${s.kind} (${s.step})` : "–";
-  return `${s.trial_kind} ${s.trial_index} of ${s.trials_in_condition}${s.attempt ? `, attempt ${s.attempt + 1}` : ""}`;
+  const attempt = s.running ? s.attempt : s.attempt + 1;  // state.attempt: the attempts started so far
+  return `${s.trial_kind} ${s.trial_index} of ${s.trials_in_condition}${attempt > 1 ? `, attempt ${attempt}` : ""}`;
 }
 
 function showView(s) {
