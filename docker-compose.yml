@@ -32,6 +32,12 @@ services:
       - "${TELEOP_STUDY_PORT:-8000}:8000"
     volumes:
       - appdata:/var/lib/teleop-study
+    # each live session's control loop asks for a real-time (SCHED_FIFO) priority, which a
+    # container may only grant with this capability (without it the loops run, less punctually)
+    cap_add:
+      - SYS_NICE
+    ulimits:
+      rtprio: 20
     restart: unless-stopped
 
 volumes:

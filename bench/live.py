@@ -208,6 +208,7 @@ def print_table(r: dict[str, Any]) -> None:
         print(f"{'server CPU [% of one core]':<38s} {_fmt(srv['cpu_pct_median']):>9s} "
               f"{_fmt(srv['cpu_pct_max']):>9s}  (max; {srv.get('processes', 1)} processes: the server and "
               "its session workers)")
+        print(f"{'  of which the server process':<38s} {_fmt(srv.get('root_cpu_pct_median')):>9s}")
         judged = "" if ok.get("rss_growth_pct") is not None else f"(judged on runs >= {MEMORY_JUDGED_AFTER_S:g} s)"
         print(f"{'server RSS growth [%]':<38s} {_fmt(srv['rss_growth_pct'], 2):>9s} {'':>9s}  {'<= 5':<12s} "
               f"{mark('rss_growth_pct')}{judged}")

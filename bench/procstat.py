@@ -63,27 +63,30 @@ def tree_usage(pid: int) -> dict[int, tuple[float, int]]:
 
 @dataclass
 class ProcessSamples:
-    """Per interval: its end [s, monotonic], CPU [% of one core], RSS [bytes] at its end."""
+    """Per interval: its end [s, monotonic], CPU [% of one core] of the tree and of the root
+    process alone, RSS [bytes] of the tree at its end."""
 
     times: list[float] = field(default_factory=list)
     cpu_pct: list[float] = field(default_factory=list)
     rss: list[int] = field(default_factory=list)
+    root_cpu_pct: list[float] = field(default_factory=list)
 
     def between(self, start: float, end: float) -> ProcessSamples:
         keep = [i for i, t in enumerate(self.times) if start <= t <= end]
         return ProcessSamples([self.times[i] for i in keep], [self.cpu_pct[i] for i in keep],
-                              [self.rss[i] for i in keep])
+                              [self.rss[i] for i in keep], [self.root_cpu_pct[i] for i in keep])
 
     def summary(self) -> dict[str, float | int | None]:
         """Median and max CPU, RSS at the start, end and max [MB], and the growth [%] of the
         last tenth of the samples over the first tenth (medians of each)."""
         if not self.times:
-            return {"samples": 0, "cpu_pct_median": None, "cpu_pct_max": None, "rss_mb_start": None,
+            return {"samples": 0, "cpu_pct_median": None, "root_cpu_pct_median": None, "cpu_pct_max": None, "rss_mb_start": None,
                     "rss_mb_end": None, "rss_mb_max": None, "rss_growth_pct": None}
         rss = np.array(self.rss, dtype=np.float64) / 2 ** 20
         k = max(1, len(rss) // 10)
         first, last = float(np.median(rss[:k])), float(np.median(rss[-k:]))
         return {"samples": len(self.times), "cpu_pct_median": round(float(np.median(self.cpu_pct)), 1),
+                "root_cpu_pct_median": round(float(np.median(self.root_cpu_pct)), 1),
                 "cpu_pct_max": round(float(np.max(self.cpu_pct)), 1), "rss_mb_start": round(first, 1),
                 "rss_mb_end": round(last, 1), "rss_mb_max": round(float(rss.max()), 1),
                 "rss_growth_pct": round(100.0 * (last - first) / first, 2)}
@@ -112,6 +115,7 @@ class ProcessSampler:
                 used = sum(cpu - last[p][0] for p, (cpu, _) in now.items() if p in last)
                 self.samples.times.append(t)
                 self.samples.cpu_pct.append(100.0 * used / max(t - last_t, 1e-9))
+                self.samples.root_cpu_pct.append(100.0 * (now[self.pid][0] - last[self.pid][0]) / max(t - last_t, 1e-9))
                 self.samples.rss.append(sum(rss for _, rss in now.values()))
                 self.processes = len(now)
                 last_t, last = t, now

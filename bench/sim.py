@@ -26,6 +26,7 @@ from typing import Callable
 import numpy as np
 import viser
 
+from app.live.heap import freeze_long_lived
 from app.sim.controllers import ActionMapControl, Controller, ModeSwitching
 from app.sim.detectors import SubtaskMonitor
 from app.sim.scene import SceneConfig
@@ -159,6 +160,7 @@ def stream_to_client(world: World, seconds: float) -> dict:
         controller = ModeSwitching()
         client = _client(server.get_port(), seconds + 2.0)
         time.sleep(1.0)  # the scene's replay (meshes) reaches the client first
+        freeze_long_lived()  # as a live session does after its world and viewer are built
         pushes, cpu, bodies, late = [], [], [], 0
         start = next_tick = time.monotonic()
         k = 0

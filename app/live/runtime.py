@@ -40,7 +40,7 @@ from app.live.latency import LatencyWindow
 from app.live.phase import PhaseLock, PhaseLockConfig
 from app.live.sampling import SampleBuilder, sample_flags
 from app.live.sinks import SampleSink
-from app.live.threads import single_thread_blas_here
+from app.live.threads import realtime_here, single_thread_blas_here
 from app.live.timing import TickTimer
 from app.live.trial import SUBTASKS, EndReason, Trial, TrialClock, TrialSummary
 from app.sim.controllers import Controller, ModeSwitching
@@ -64,7 +64,10 @@ class RuntimeConfig:
     is logged the first time and then every this many times; single_thread_blas: the
     loop thread's BLAS calls run on one thread (see :mod:`app.live.threads`);
     phase_lock: shift the ticks' phase to just after the input arrives (None: a
-    free-running loop; see :mod:`app.live.phase`)."""
+    free-running loop; see :mod:`app.live.phase`); realtime_priority: the loop thread
+    asks for this SCHED_FIFO priority (1-99; None: an ordinary thread; refused without
+    the right, e.g. CAP_SYS_NICE, and then it stays ordinary; see
+    :func:`app.live.threads.realtime_here`)."""
 
     stale_after_s: float = 0.25
     max_messages_per_s: float = 240.0
@@ -76,6 +79,7 @@ class RuntimeConfig:
     error_log_every: int = 600
     single_thread_blas: bool = True
     phase_lock: PhaseLockConfig | None = PhaseLockConfig()
+    realtime_priority: int | None = 10
 
 
 class SessionRuntime:
@@ -235,6 +239,8 @@ class SessionRuntime:
 
     def _run(self) -> None:
         self._single_thread_blas()
+        if self.config.realtime_priority is not None:
+            realtime_here(self.config.realtime_priority, f"the control loop of live session {self.name}")
         period, lag = self.world.dt, self.config.max_lag_ticks
         deadline = time.perf_counter()
         while not self._stop.is_set():

@@ -43,6 +43,8 @@ from typing import Any
 from app.live.channel import InputChannel
 from app.live.conditions import Condition, ControllerFactory
 from app.live.errors import ConditionError, LiveError, SessionClosedError
+from app.live.heap import freeze_long_lived
+from app.live.threads import realtime_here
 from app.live.runtime import EventCallback, RuntimeConfig, SessionRuntime, TrialEndCallback
 from app.live.sinks import SampleSink
 from app.live.trial import SUBTASKS, TrialClock, TrialSummary
@@ -350,6 +352,7 @@ def worker_main(conn: Connection, config: RuntimeConfig, name: str, environ: dic
     except BaseException as exc:  # noqa: BLE001 - told to the server, which raises it
         conn.send(("failed", f"{type(exc).__name__}: {exc}"))
         return
+    freeze_long_lived()  # the world, viewer and maps live as long as the worker (app.live.heap)
     send(("ready", runtime.port))
     stop = threading.Event()
 
@@ -364,6 +367,8 @@ def worker_main(conn: Connection, config: RuntimeConfig, name: str, environ: dic
 
     pusher = threading.Thread(target=push, name="live-outbox", daemon=True)
     pusher.start()
+    if config.realtime_priority is not None:  # this thread hands the input to the loop
+        realtime_here(config.realtime_priority, f"the input reader of live session {name}")
     try:
         while True:
             try:

@@ -3,12 +3,13 @@ the per-thread BLAS setting, the tick timer and the trial clock."""
 
 from __future__ import annotations
 
+import os
 import threading
 
 import numpy as np
 import pytest
 
-from app.live.threads import loaded_openblas, single_thread_blas_here
+from app.live.threads import loaded_openblas, realtime_here, single_thread_blas_here
 from app.live.timing import TickTimer
 from app.live.trial import TrialClock
 
@@ -72,3 +73,20 @@ def test_trial_clock_excludes_pauses():
     assert clock.elapsed(110.0) == 5.0 and clock.left(110.0) == 5.0 and clock.left(200.0) == 0.0
     with pytest.raises(ValueError, match="duration_s must be a positive number of seconds"):
         TrialClock(0, 0.0)
+
+
+def test_a_loop_thread_asks_for_a_real_time_priority_and_copes_with_a_refusal():
+    with pytest.raises(ValueError, match="1 to 99"):
+        realtime_here(0)
+    result = {}
+
+    def ask() -> None:
+        result["granted"] = realtime_here(5, "a test thread")
+        result["policy"] = os.sched_getscheduler(0)
+
+    thread = threading.Thread(target=ask)
+    thread.start()
+    thread.join()
+    # granted where the process may (root, CAP_SYS_NICE), refused quietly elsewhere
+    assert result["policy"] == (os.SCHED_FIFO if result["granted"] else os.SCHED_OTHER)
+    assert os.sched_getscheduler(0) == os.SCHED_OTHER  # only the asking thread changed
