@@ -61,6 +61,9 @@ class DeployedMap:
         self._p = {k: (np.asfortranarray if v.ndim == 2 and v.shape[0] > 1 else np.asarray)(v, dtype=self.dtype)
                    for k, v in deployed.items()}
         self.stick_scale = np.asarray(meta["stick_calibration"]["scale"], dtype=self.dtype)
+        self._single = variant.single_kernel(self._p, self._s)  # compiled, for one tuple (models.kernels)
+        if self._single is not None:  # compile (or load from numba's cache) now, not in the live loop
+            self._single(np.zeros(variant.state_dim, self.dtype), np.zeros(variant.action_dim, self.dtype))
 
     variant = property(lambda self: self._v.id, doc="variant id, e.g. 'noah'")
     velocity_scale = property(lambda self: self._s, doc="(velocity_dim,) RMS of training xdot, data units")
@@ -96,6 +99,8 @@ class DeployedMap:
         if len(x) != len(a):
             raise InputError(f"x and a need the same batch size, got {len(x)} and {len(a)}")
         # the deployed parameters take raw states (normalisation folded in at load)
+        if len(x) == 1 and self._single is not None:
+            return self._single(x[0], a[0])[None, :]
         return self._v.decode_deployed(self._p, x, a[:, None, :], NUMPY_OPS, self._s)[:, 0]
 
     def encode(self, x: np.ndarray, xdot: np.ndarray) -> np.ndarray:

@@ -31,10 +31,10 @@ import dataclasses
 import itertools
 import logging
 import multiprocessing
-import os
 import queue
 import threading
 import time
+from collections.abc import Sequence
 from concurrent.futures import Future
 from multiprocessing.connection import Connection
 from pathlib import Path
@@ -86,7 +86,7 @@ class WorkerSessionRuntime:
 
     def __init__(self, *, sink: SampleSink | None = None, on_event: EventCallback | None = None,
                  on_trial_end: TrialEndCallback | None = None, config: RuntimeConfig = RuntimeConfig(),
-                 name: str = "session", preload_maps: list[str | Path] = (),
+                 name: str = "session", preload_maps: Sequence[str | Path] = (),
                  start_timeout_s: float = START_TIMEOUT_S) -> None:
         """preload_maps: map folders the worker loads before it reports ready, so that no
         trial waits for a map to load (about 1 s for the first: the models package)."""
@@ -105,8 +105,8 @@ class WorkerSessionRuntime:
         ctx = multiprocessing.get_context("spawn")  # never fork a server's threads
         self._conn, child = ctx.Pipe(duplex=True)
         self.input = RemoteInputState(self._send)
-        self._process = ctx.Process(target=worker_main, args=(child, config, name, dict(os.environ),
-                                                                 [str(p) for p in preload_maps]),
+        # a spawned child starts with this process's environment (MENAGERIE_ROOT...)
+        self._process = ctx.Process(target=worker_main, args=(child, config, name, [str(p) for p in preload_maps]),
                                     name=f"live-{name}", daemon=True)
         self._process.start()
         child.close()
@@ -332,10 +332,8 @@ class _Outbox:
                 return out
 
 
-def worker_main(conn: Connection, config: RuntimeConfig, name: str, environ: dict[str, str],
-                preload_maps: list[str]) -> None:
+def worker_main(conn: Connection, config: RuntimeConfig, name: str, preload_maps: list[str]) -> None:
     """The worker process: one :class:`SessionRuntime`, driven by the server's messages."""
-    os.environ.update(environ)
     outbox = _Outbox()
     send_lock = threading.Lock()
 

@@ -29,5 +29,12 @@ class AutoencoderMap(Variant):
         return mlp(p, "dec.", LAYERS, ops.cat([xk, a], -1), ops)
 
 
+    def single_kernel(self, p, velocity_scale):
+        from models.kernels import ae_single
+
+        args = tuple(p[f"dec.{k}{i}"] for i in range(LAYERS) for k in ("W", "b"))
+        return lambda x, a: ae_single(x, a, *args, velocity_scale)
+
+
 register("ae", AutoencoderMap, display_name="AE")
 register("ae_loss", AutoencoderMap, odd_loss=True, display_name="AE (Loss)")

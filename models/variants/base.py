@@ -88,6 +88,11 @@ class Variant(ABC):
         decoder's normalised output. Default: the trained decoder, rescaled."""
         return self.decode(p, x, a, ops) * velocity_scale
 
+    def single_kernel(self, p: Mapping[str, Array], velocity_scale: Array):
+        """A compiled ``(x (nx,), a (na,)) -> xdot (d,)`` equal to :meth:`decode_deployed` for
+        one tuple (:mod:`models.kernels`), or None: the NumPy path serves single tuples too."""
+        return None
+
     def deployed_latent(self, p: Mapping[str, Array], x: Array, a: Array, ops: SimpleNamespace,
                         velocity_scale: Array) -> Array:
         """The deployed map's latent that reproduces what the trained decoder gives

@@ -77,5 +77,16 @@ class NoahMap(Variant):
         return ops.matvec(w3, z)  # (*L, K, d)
 
 
+    def single_kernel(self, p, velocity_scale):
+        if "dec.H_all" not in p:  # not the deployed layout
+            return None
+        from models.kernels import noah_single
+
+        args = (p["dec.phiW0"], p["dec.phib0"], p["dec.phiW1"], p["dec.phib1"], p["dec.H_all"], p["dec.B_all"])
+        ends = np.array([cols.stop for cols, _ in self._stacked_columns], dtype=np.int64)
+        h, d = SUBNET_HIDDEN, self.velocity_dim
+        return lambda x, a: noah_single(x, a, *args, ends, h, d, velocity_scale)
+
+
 register("noah", NoahMap, display_name="NOAH")
 register("noah_loss", NoahMap, odd_loss=True, display_name="NOAH (Loss)")

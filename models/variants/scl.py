@@ -65,4 +65,12 @@ class StateConditionedLinearMap(Variant):
         return (q.mT @ scaled @ a.mT).mT
 
 
+    def single_kernel(self, p, velocity_scale):
+        from models.kernels import scl_single
+
+        args = tuple(p[f"dec.{k}{i}"] for i in range(LAYERS) for k in ("W", "b"))
+        d, n = self.velocity_dim, self.action_dim
+        return lambda x, a: scl_single(x, a, *args, velocity_scale, d, n)
+
+
 register("scl", StateConditionedLinearMap, display_name="SCL")

@@ -33,6 +33,23 @@ def test_save_load_gives_identical_outputs(variant, quick_members, synthetic_spl
                                atol=1e-5 * np.abs(loaded(x, a)).max())
 
 
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+@pytest.mark.parametrize("variant", known_variants())
+def test_one_tuple_takes_the_compiled_kernel_and_agrees_with_the_batch_path(variant, dtype, quick_members,
+                                                                           synthetic_splits):
+    m = deploy(quick_members[variant], dtype)
+    assert m._single is not None  # every variant has its compiled single-tuple form (models.kernels)
+    x = synthetic_splits.test[0][:32]
+    a = m.latent_from_stick(np.random.default_rng(1).uniform(-1, 1, (32, 2)))
+    batch = m(x, a)  # NumPy
+    one = np.concatenate([m(x[i:i + 1], a[i:i + 1]) for i in range(len(x))])
+    assert one.dtype == batch.dtype == np.dtype(dtype) and one.shape == batch.shape == (32, 7)
+    tol = 2e-5 if dtype == np.float32 else 1e-12
+    np.testing.assert_allclose(one, batch, rtol=tol, atol=tol * np.abs(batch).max())
+    with pytest.raises(InputError, match="NaN"):
+        m(np.full((1, 7), np.nan), a[:1])
+
+
 @pytest.fixture()
 def saved(quick_members, tmp_path):
     return save_map(quick_members["noah"], tmp_path / "noah")
