@@ -29,9 +29,9 @@ from app.live.control import ControlSeats
 from app.live.heap import freeze_long_lived
 from app.live.registry import LiveSessions
 from app.live.runtime import SessionRuntime
-from app.live.worker import WorkerSessionRuntime
 from app.live.sinks import SampleWriterSink
 from app.live.trial import TrialSummary
+from app.live.worker import WorkerSessionRuntime
 from app.services.conditions import StudyConditions
 from app.services.flow import Flow, Where
 from study_protocol import apply
