@@ -19,6 +19,7 @@ import asyncio
 import logging
 
 from fastapi import APIRouter, WebSocket
+from sqlalchemy.exc import DBAPIError
 
 from app import storage
 from app.api.live_socket import serve_live_socket
@@ -39,12 +40,20 @@ async def session_socket(websocket: WebSocket, token: str) -> None:
     except storage.StorageError:
         await websocket.close(code=4404, reason="this study link is not valid")
         return
+    except DBAPIError:  # the database is away: the page tries again by itself
+        await websocket.close(code=1013, reason="the study server cannot reach its database; retrying")
+        return
     if not active:
         await websocket.close(code=4409, reason="this session is over")
         return
     await websocket.accept()
-    runtime = await asyncio.to_thread(ctx.live.runtime, pid)
-    channel = runtime.open_input()
+    try:
+        runtime = await asyncio.to_thread(ctx.live.runtime, pid)
+        channel = runtime.open_input()
+    except Exception:  # noqa: BLE001 - the session could not start (logged); the page retries
+        log.exception("the live session of participant %s could not start", pid)
+        await websocket.close(code=1011, reason="the live session could not start; retrying")
+        return
     loop = asyncio.get_running_loop()
     outbox: asyncio.Queue[dict] = asyncio.Queue()
 
