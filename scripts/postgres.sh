@@ -41,11 +41,17 @@ as_owner() {
   if [ "$(id -u)" = 0 ]; then runuser -u postgres -- "$@"; else "$@"; fi
 }
 
-# A TCP port nobody listens on (bash's /dev/tcp: a refused connection means free).
+# A TCP port nobody listens on (bash's /dev/tcp: a refused connection means free), below
+# the kernel's ephemeral range: ports there are handed out at any moment to outgoing
+# connections and to servers bound to port 0 (the tests' viser and uvicorn servers), and
+# one taken between this probe and the server's start (or while a test has the server
+# stopped) made the start fail with "Address already in use".
 free_port() {
-  local port
+  local port low=32768 high
+  read -r low high < /proc/sys/net/ipv4/ip_local_port_range 2>/dev/null || true
+  [ "$low" -gt 11000 ] || low=65000  # no room below: take what is above 10000
   for _ in $(seq 1 50); do
-    port=$((20000 + RANDOM % 40000))
+    port=$((10000 + RANDOM % (low - 10000)))
     if ! (exec 3<>"/dev/tcp/127.0.0.1/$port") 2>/dev/null; then echo "$port"; return 0; fi
   done
   die "no free TCP port found"
