@@ -1,11 +1,25 @@
-"""Train every (task, variant, seed) of an experiment, batching what can share an ensemble."""
+"""Train every (task, variant, seed) of an experiment, batching what can share an ensemble.
+
+With a ``cache`` folder every trained member is kept as a map folder,
+``CACHE/<task>/<variant>/seed<k>/``, and a later run reuses every member trained
+on the same data with the same settings: a paper-sized grid (hours here) can run in
+parts, variant by variant or after an interruption, and ``eval linearity`` and
+``eval simteleop`` can share the maps of one training.
+"""
 
 from __future__ import annotations
 
+import json
+import sys
 from collections import defaultdict
 from pathlib import Path
 
+from safetensors import SafetensorError
+from safetensors.numpy import load_file
+
 from models.data import TupleSplits, list_tasks, load_demonstrations, prepare_tuples
+from models.deploy import META_FILE, WEIGHTS_FILE, save_map
+from models.registry import make_variant
 from models.training import TrainConfig, TrainedMember, train_ensemble
 
 Grid = dict[str, dict[str, list[TrainedMember]]]  # task -> variant -> one member per seed
@@ -21,18 +35,63 @@ def load_tasks(data: str | Path, tasks: list[str] | None, k: int = 3) -> dict[st
     return {demos.name: prepare_tuples(demos, k=k)}
 
 
+def member_folder(cache: Path, task: str, variant: str, seed: int) -> Path:
+    return cache / task / variant / f"seed{seed}"
+
+
+def _settings(config: TrainConfig) -> dict:
+    return json.loads(json.dumps(config.to_json()))  # as map.json stores it (tuples become lists)
+
+
+def load_cached(folder: Path, variant: str, splits: TupleSplits, seed: int,
+                config: TrainConfig) -> TrainedMember | None:
+    """The member saved in ``folder`` if it was trained on these tuples with these settings
+    and seed; None if there is none or it differs (it is then trained again)."""
+    try:
+        meta = json.loads((folder / META_FILE).read_text())
+        training = dict(meta["training"])
+        same = (meta["variant"] == variant and meta["data"]["fingerprint"] == splits.fingerprint
+                and training.pop("seed") == seed)
+        seconds = float(training.pop("train_seconds", 0.0))
+        if not same or training != _settings(config):
+            return None
+        params = load_file(str(folder / WEIGHTS_FILE))
+        scores = meta["scores"]
+        v = make_variant(variant, meta["state_dim"], meta["action_dim"], meta["velocity_dim"])
+        if set(params) != set(v.param_specs()):
+            return None
+        return TrainedMember(v, seed, params, splits, config, float(scores["validation_mse"]),
+                             float(scores["test_mse"]), seconds)
+    except (OSError, ValueError, KeyError, TypeError, SafetensorError):  # missing, unreadable or foreign: train again
+        return None
+
+
 def train_grid(splits: dict[str, TupleSplits], variants: list[str], seeds: list[int],
-               config: TrainConfig, progress: bool = True) -> Grid:
+               config: TrainConfig, progress: bool = True, cache: str | Path | None = None) -> Grid:
     """One ensemble per variant and training-set size: tasks of equal size and all
-    seeds train together."""
+    seeds train together. With ``cache``, an ensemble whose members are all cached is
+    loaded instead, and every newly trained member is saved there."""
     grid: Grid = {task: {} for task in splits}
     by_size: dict[int, list[str]] = defaultdict(list)
     for task, s in splits.items():
         by_size[len(s.train[0])].append(task)
+    cache_dir = Path(cache) if cache is not None else None
     for variant in variants:
         for tasks in by_size.values():
-            members = [splits[t] for t in tasks for _ in seeds]
-            trained = train_ensemble(variant, members, [s for _ in tasks for s in seeds], config, progress)
-            for i, task in enumerate(tasks):
-                grid[task][variant] = trained[i * len(seeds):(i + 1) * len(seeds)]
+            pairs = [(t, s) for t in tasks for s in seeds]
+            if cache_dir is not None:
+                cached = [load_cached(member_folder(cache_dir, t, variant, s), variant, splits[t], s, config)
+                          for t, s in pairs]
+                if all(m is not None for m in cached):
+                    if progress:
+                        print(f"{variant}: {len(pairs)} maps reused from {cache_dir}", file=sys.stderr)
+                    for (t, _), m in zip(pairs, cached):
+                        grid[t].setdefault(variant, []).append(m)
+                    continue
+            trained = train_ensemble(variant, [splits[t] for t, _ in pairs], [s for _, s in pairs],
+                                     config, progress)
+            for (t, s), m in zip(pairs, trained):
+                grid[t].setdefault(variant, []).append(m)
+                if cache_dir is not None:
+                    save_map(m, member_folder(cache_dir, t, variant, s))
     return grid

@@ -19,6 +19,10 @@ def _common(p: argparse.ArgumentParser, epochs: int, seeds: int) -> None:
                    help=f"comma-separated variant ids (default {ALL_VARIANTS})")
     p.add_argument("--seeds", type=int, default=seeds, help=f"seeds per task and variant (default {seeds})")
     add_training_options(p, epochs=epochs)
+    p.add_argument("--maps", metavar="DIR",
+                   help="keep every trained map in DIR and reuse those trained on the same data with the "
+                        "same settings and seed: a grid run in parts, or interrupted, resumes; linearity and "
+                        "simteleop can share one training")
     add_json_option(p)
 
 
@@ -52,13 +56,14 @@ def _grid(args: argparse.Namespace):
     from analysis.offline.grid import load_tasks, train_grid
 
     splits = load_tasks(args.data, args.tasks, k=args.k)
-    return splits, train_grid(splits, args.variants, list(range(args.seeds)), train_config(args))
+    return splits, train_grid(splits, args.variants, list(range(args.seeds)), train_config(args),
+                              cache=args.maps)
 
 
 def _config(args: argparse.Namespace, splits: dict) -> dict:
     return {"data": str(args.data), "tasks": list(splits), "variants": args.variants, "seeds": args.seeds,
             "epochs": args.epochs, "k": args.k, "lipschitz_bound": args.lipschitz_bound,
-            "batch_size": 256, "lr": 1e-3, "mse_units": "normalised velocity"}
+            "batch_size": 256, "lr": 1e-3, "mse_units": "normalised velocity", "maps": args.maps}
 
 
 def run_regression(args: argparse.Namespace) -> int:

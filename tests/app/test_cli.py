@@ -53,6 +53,28 @@ def test_eval_regression_json_and_markdown(robottasks9, tmp_path):
     assert "| Task | SCL | NOAH |" in table and "| pouring |" in table
 
 
+def test_eval_regression_resumes_from_its_maps_folder(robottasks9, tmp_path, capsys):
+    """A grid run in parts: the second run reuses the maps the first trained (same
+    scores, no training) and trains only what is new; other settings train again."""
+    maps = tmp_path / "maps"
+    common = ["eval", "regression", "--data", str(robottasks9), "--tasks", "pouring", "--seeds", "2",
+              "--epochs", "2", "--maps", str(maps)]
+    assert main([*common, "--variants", "scl", "--json", str(tmp_path / "a.json")]) == 0
+    assert (maps / "pouring" / "scl" / "seed1" / "map.json").is_file()
+    capsys.readouterr()
+    assert main([*common, "--variants", "scl,noah", "--json", str(tmp_path / "b.json")]) == 0
+    assert "scl: 2 maps reused" in capsys.readouterr().err
+    a = json.loads((tmp_path / "a.json").read_text())["tasks"]["pouring"]
+    b = json.loads((tmp_path / "b.json").read_text())["tasks"]["pouring"]
+    assert b["scl"]["log10_mse_per_seed"] == a["scl"]["log10_mse_per_seed"]
+    assert len(b["noah"]["log10_mse_per_seed"]) == 2
+    before = (maps / "pouring" / "scl" / "seed0" / "map.json").read_text()
+    assert main([*common[:-4], "--epochs", "3", "--maps", str(maps), "--variants", "scl"]) == 0
+    assert "reused" not in capsys.readouterr().err
+    assert json.loads((maps / "pouring" / "scl" / "seed0" / "map.json").read_text())["training"]["epochs"] == 3
+    assert before != (maps / "pouring" / "scl" / "seed0" / "map.json").read_text()
+
+
 def test_eval_linearity_and_simteleop_write_json_and_png(robottasks9, tmp_path):
     js, png = tmp_path / "lin.json", tmp_path / "lin.png"
     assert main(["eval", "linearity", "--data", str(robottasks9), "--tasks", "pouring",
