@@ -22,7 +22,11 @@ loopback port of the worker, which the relay reaches as before.
 A worker that dies (killed, out of memory) closes the runtime: commands fail
 with :class:`SessionClosedError`, :attr:`alive` turns False and the registry
 builds a new one on the next connection; a trial that was running is reported
-to ``on_trial_end`` as ``aborted`` with what the server had heard of it.
+to ``on_trial_end`` as ``aborted`` with what the server had heard of it. A worker
+that hangs (sends nothing for ``HANG_TIMEOUT_S``) is killed and handled the same
+way. Nothing the server does waits on the pipe: its messages go through a bounded
+queue that a writer thread sends, so a worker that stops reading cannot stall the
+server's event loop (input beyond the queue is dropped; a request fails).
 """
 
 from __future__ import annotations
@@ -52,6 +56,10 @@ from app.live.trial import SUBTASKS, TrialClock, TrialSummary
 log = logging.getLogger(__name__)
 
 BATCH_PERIOD_S = 0.05  # how often the worker sends its samples and status [s]
+# a worker that sends nothing for this long (its batches come every BATCH_PERIOD_S)
+# is hung: it is killed, and handled as one that died [s]
+HANG_TIMEOUT_S = 5.0
+SEND_QUEUE = 256  # messages waiting for the worker: about 4 s of 60 Hz input
 START_TIMEOUT_S = 60.0  # importing, building the world and its meshes take about 2 s
 REPLY_TIMEOUT_S = 5.0
 
@@ -94,6 +102,8 @@ class WorkerSessionRuntime:
         self._sink, self._on_event, self._on_trial_end = sink, on_event, on_trial_end
         self.last_summary: TrialSummary | None = None
         self._send_lock = threading.Lock()
+        self._outgoing: queue.Queue[tuple | None] = queue.Queue(maxsize=SEND_QUEUE)
+        self.input_dropped = 0  # input calls dropped because the worker did not take them
         self._pending: dict[int, Future] = {}
         self._ids = itertools.count(1)
         self._closed = False
@@ -128,6 +138,8 @@ class WorkerSessionRuntime:
         self.pid: int = self._process.pid
         self._reader = threading.Thread(target=self._read, name=f"live-{name}-reader", daemon=True)
         self._reader.start()
+        self._writer = threading.Thread(target=self._write, name=f"live-{name}-writer", daemon=True)
+        self._writer.start()
 
     # --- the interface of SessionRuntime --------------------------------------------------
     @property
@@ -150,7 +162,16 @@ class WorkerSessionRuntime:
         elif condition.action_map is not None:
             raise ConditionError("a live session in a worker process needs the map's folder (map_path), "
                                  "not a loaded map")
-        return self._request("start", (int(trial_id), float(duration_s), condition))
+        future = self._request("start", (int(trial_id), float(duration_s), condition))
+        future.add_done_callback(lambda f: self._started(f, int(trial_id), float(duration_s)))
+        return future
+
+    def _started(self, future: Future, trial_id: int, duration_s: float) -> None:
+        """The worker's reply can come before the batch with its ``trial_start`` event; a
+        worker lost in between still has its trial reported."""
+        ended = self.last_summary is not None and self.last_summary.trial_id == trial_id
+        if future.exception() is None and self._running_trial != trial_id and not ended:
+            self._hear("trial_start", {"trial_id": trial_id, "duration_s": duration_s})
 
     def pause(self) -> Future:
         return self._request("pause")
@@ -186,10 +207,8 @@ class WorkerSessionRuntime:
                 return
             self._closed = True
             self.input.closed = True
-            try:
-                self._conn.send(("close",))
-            except (OSError, ValueError):
-                pass
+        self._enqueue(("close",), block_s=1.0)
+        self._enqueue(None, block_s=1.0)  # the writer's end
         self._reader.join(timeout=10.0)  # the worker's last batch, then its end of the pipe closes
         self._process.join(timeout=5.0)
         if self._process.is_alive():
@@ -205,13 +224,35 @@ class WorkerSessionRuntime:
 
     # --- the pipe ---------------------------------------------------------------------------
     def _send(self, message: tuple) -> None:
-        with self._send_lock:
-            if self._dead:
-                raise SessionClosedError("the live session's worker has stopped")
+        """Queue a message for the worker without waiting. Input the worker has not taken
+        (a full queue: it is not reading) is dropped; anything else raises
+        SessionClosedError, as does a stopped worker."""
+        if self._dead:
+            raise SessionClosedError("the live session's worker has stopped")
+        if self._enqueue(message):
+            return
+        if message[0] == "input":
+            self.input_dropped += 1
+            if self.input_dropped == 1:
+                log.warning("live session worker %s is not taking input; dropping it", self.name)
+            return
+        raise SessionClosedError("the live session's worker is not responding")
+
+    def _enqueue(self, message: tuple | None, block_s: float = 0.0) -> bool:
+        try:
+            self._outgoing.put(message, timeout=block_s) if block_s else self._outgoing.put_nowait(message)
+            return True
+        except queue.Full:
+            return False
+
+    def _write(self) -> None:
+        """The writer thread: sends the queued messages in order; the only caller that
+        may block on the pipe."""
+        while (message := self._outgoing.get()) is not None:
             try:
                 self._conn.send(message)
-            except (OSError, ValueError) as exc:
-                raise SessionClosedError("the live session's worker has stopped") from exc
+            except (OSError, ValueError):  # the worker is gone; the reader handles that
+                return
 
     def _request(self, kind: str, payload: Any = None) -> Future:
         future: Future = Future()
@@ -230,6 +271,13 @@ class WorkerSessionRuntime:
         """The server's reader of the worker's messages, until the worker closes its end."""
         try:
             while True:
+                if not self._conn.poll(HANG_TIMEOUT_S):
+                    if self._closed:
+                        continue  # close() is waiting for the worker's last batch
+                    log.error("live session worker %s (pid %s) sent nothing for %.0f s; killing it",
+                              self.name, self.pid, HANG_TIMEOUT_S)
+                    self._process.kill()
+                    break
                 message = self._conn.recv()
                 if message[0] == "batch":
                     self._deliver(message[1])
@@ -244,6 +292,7 @@ class WorkerSessionRuntime:
         except Exception:  # noqa: BLE001 - a broken message: the worker is unusable
             log.exception("live session worker %s sent a broken message", self.name)
         self._dead = True
+        self._enqueue(None)  # ends the writer (if it is stuck in a send, the dead pipe ends it)
         if not self._closed:
             log.error("live session worker %s (pid %s) stopped unexpectedly (exit code %s)", self.name,
                       self.pid, self._process.exitcode)

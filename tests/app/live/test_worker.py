@@ -110,3 +110,37 @@ def test_a_killed_worker_reports_its_trial_aborted_and_the_registry_replaces_it(
     assert all(not r.alive for r in built)
     time.sleep(0.2)
     assert all(r._process.exitcode is not None for r in built)  # no worker left behind
+
+
+def test_a_hung_worker_never_stalls_the_server_and_is_killed_and_reported(monkeypatch):
+    """A worker that stops reading (here: SIGSTOP, a real hang) fills its pipe. The
+    server's input calls must still return at once, and the worker is killed after
+    HANG_TIMEOUT_S of silence, its trial reported aborted, as a dead one's."""
+    from app.live import worker as worker_module
+
+    monkeypatch.setattr(worker_module, "HANG_TIMEOUT_S", 2.0)
+    log = EventLog()
+    rt = WorkerSessionRuntime(on_event=log.on_event, on_trial_end=log.on_trial_end, name="hang")
+    try:
+        rt.start_trial(31, 60.0, Condition.mode_switching()).result(10)
+        channel = rt.open_input()
+        os.kill(rt.pid, signal.SIGSTOP)
+        slowest, start = 0.0, time.monotonic()
+        for k in range(20_000):  # far beyond the pipe's buffer and the send queue
+            t0 = time.perf_counter()
+            channel.receive(input_frame(k, axes=(0.5, 0.0)))
+            slowest = max(slowest, time.perf_counter() - t0)
+            if not rt.alive:
+                break
+        assert slowest < 0.05, f"an input call waited {slowest * 1e3:.0f} ms on the hung worker"
+        assert rt.input_dropped > 0
+        with pytest.raises(SessionClosedError, match="not responding|stopped"):
+            rt.pause().result(1)
+        summary = log.wait_summary(timeout=10)
+        assert summary.trial_id == 31 and summary.reason == "aborted"
+        assert "worker_lost" in log.kinds()
+        wait_until(lambda: not rt.alive, what="the hung worker to be noticed")
+        assert time.monotonic() - start < 8.0
+    finally:
+        rt.close()
+    assert rt._process.exitcode is not None  # killed, not left stopped
