@@ -92,9 +92,15 @@ def loss_terms(variant: Variant, p: dict[str, torch.Tensor], x: torch.Tensor, xd
     b = x.shape[1]
     both = variant.encode(p, torch.cat([x, x], 1), torch.cat([xdot, torch.zeros_like(xdot)], 1), ops)
     a, a0 = both[:, :b], both[:, b:]
-    f = variant.decode(p, x, torch.stack([a, -a, a0], 2), ops)  # (M, B, 3, d)
-    recon = 0.5 * ((xdot - f[:, :, 0]) ** 2).sum(-1).mean(-1)
-    odd = (((-xdot - f[:, :, 1]) ** 2).sum(-1) + (f[:, :, 2] ** 2).sum(-1) + (a0 ** 2).sum(-1)).mean(-1)
+    if variant.odd_by_construction:
+        # f(x, -a) = -f(x, a) exactly (NOAH (Loss)): a third fewer decodes, the same loss
+        f = variant.decode(p, x, torch.stack([a, a0], 2), ops)  # (M, B, 2, d)
+        f_a, f_mirrored, f_zero = f[:, :, 0], -f[:, :, 0], f[:, :, 1]
+    else:
+        f = variant.decode(p, x, torch.stack([a, -a, a0], 2), ops)  # (M, B, 3, d)
+        f_a, f_mirrored, f_zero = f[:, :, 0], f[:, :, 1], f[:, :, 2]
+    recon = 0.5 * ((xdot - f_a) ** 2).sum(-1).mean(-1)
+    odd = (((-xdot - f_mirrored) ** 2).sum(-1) + (f_zero ** 2).sum(-1) + (a0 ** 2).sum(-1)).mean(-1)
     return recon + odd_weight * odd
 
 

@@ -58,3 +58,26 @@ def test_odd_regulariser_lowers_oddness_error(synthetic_splits):
         errors[v] = audit_map(deploy(member), synthetic_splits.test[0])["oddness_error"]
     assert errors["ae_loss"] < errors["ae"], errors
     assert errors["noah_loss"] < errors["ae"], errors
+
+
+def test_noah_loss_skips_the_mirrored_decode_without_changing_loss_or_gradients():
+    """NOAH is odd by construction, so its regulariser uses -f(x, a) for f(x, -a): the
+    loss and every gradient match the three-decode form."""
+    import torch
+
+    from models.layers import init_params
+    from models.registry import make_variant
+    from models.training import loss_terms
+
+    variant = make_variant("noah_loss", 7, 2, 7)
+    params = {n: t.requires_grad_() for n, t in init_params(variant.param_specs(), [0, 1]).items()}
+    g = torch.Generator().manual_seed(0)
+    x, xdot = torch.randn(2, 64, 7, generator=g), torch.randn(2, 64, 7, generator=g)
+    fast = loss_terms(variant, params, x, xdot, 1.0)
+    fast_grads = torch.autograd.grad(fast.sum(), list(params.values()))
+    variant.odd_by_construction = False  # this instance only: the general form
+    full = loss_terms(variant, params, x, xdot, 1.0)
+    full_grads = torch.autograd.grad(full.sum(), list(params.values()))
+    torch.testing.assert_close(fast, full, rtol=1e-6, atol=1e-7)
+    for a, b in zip(fast_grads, full_grads):
+        torch.testing.assert_close(a, b, rtol=1e-5, atol=1e-6)
