@@ -13,17 +13,17 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import json
-from typing import Any
 
 from fastapi import WebSocket, WebSocketDisconnect
 
 from app.live.channel import InputChannel
 from app.live.errors import LiveError
+from app.live.session import LiveSession
 
 STATUS_PERIOD_S = 0.1
 
 
-async def serve_live_socket(websocket: WebSocket, runtime: Any, channel: InputChannel,
+async def serve_live_socket(websocket: WebSocket, runtime: LiveSession, channel: InputChannel,
                             outbox: asyncio.Queue[dict] | None = None) -> None:
     """Run an accepted socket until it closes; ``runtime`` gives ``status_message()``."""
     outbox = outbox if outbox is not None else asyncio.Queue()

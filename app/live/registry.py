@@ -1,4 +1,4 @@
-"""The live sessions of a server: one :class:`SessionRuntime` per session key.
+"""The live sessions of a server: one :class:`~app.live.session.LiveSession` per session key.
 
 A key is the server's opaque name for a participant's live session (the web layer
 decides who may use it). A second viewer, the experimenter, opens the same
@@ -16,10 +16,11 @@ from collections.abc import Callable
 
 from app.live.errors import SessionClosedError, TooManySessionsError
 from app.live.runtime import SessionRuntime
+from app.live.session import LiveSession
 
 log = logging.getLogger(__name__)
 
-RuntimeFactory = Callable[[str], SessionRuntime]
+RuntimeFactory = Callable[[str], LiveSession]
 
 
 class LiveSessions:
@@ -30,11 +31,11 @@ class LiveSessions:
         self._factory = factory or (lambda key: SessionRuntime(name=key))
         self.max_sessions = max_sessions
         self._lock = threading.Lock()
-        self._sessions: dict[str, SessionRuntime] = {}
+        self._sessions: dict[str, LiveSession] = {}
         self._building: dict[str, threading.Event] = {}
         self._closed = False
 
-    def get_or_create(self, key: str) -> SessionRuntime:
+    def get_or_create(self, key: str) -> LiveSession:
         """The runtime of ``key``, built on first use. TooManySessionsError at the limit,
         SessionClosedError after :meth:`close_all`."""
         while True:
@@ -72,7 +73,7 @@ class LiveSessions:
             raise SessionClosedError("the live sessions were closed while this one was starting")
         return runtime
 
-    def get(self, key: str) -> SessionRuntime | None:
+    def get(self, key: str) -> LiveSession | None:
         with self._lock:
             return self._sessions.get(key)
 

@@ -39,6 +39,7 @@ from app.live.input import BUTTON_BITS
 from app.live.latency import LatencyWindow
 from app.live.phase import PhaseLock, PhaseLockConfig
 from app.live.sampling import SampleBuilder, sample_flags
+from app.live.session import LiveSession
 from app.live.sinks import SampleSink
 from app.live.threads import realtime_here, single_thread_blas_here
 from app.live.timing import TickTimer
@@ -82,9 +83,9 @@ class RuntimeConfig:
     realtime_priority: int | None = 10
 
 
-class SessionRuntime:
-    """The live session of one participant (see the module docstring). Starts its viser
-    server and loop thread at construction; :meth:`close` stops both."""
+class SessionRuntime(LiveSession):
+    """The live session of one participant (see the module docstring), in this process.
+    Starts its viser server and loop thread at construction; :meth:`close` stops both."""
 
     def __init__(self, *, sink: SampleSink | None = None, on_event: EventCallback | None = None,
                  on_trial_end: TrialEndCallback | None = None, world: World | None = None,
@@ -130,52 +131,28 @@ class SessionRuntime:
     # --- the network's and the experimenter's side -------------------------------------
     @property
     def port(self) -> int:
-        """The loopback port of this session's viser server (never shown to a client)."""
         return self._server.get_port()
 
     @property
     def alive(self) -> bool:
-        """False once the runtime closed."""
         return not self._closed
 
     def open_input(self) -> InputChannel:
-        """An input channel for a new participant connection."""
         if self._closed:
             raise SessionClosedError("this live session has ended")
         return InputChannel(self.input, self.config.max_messages_per_s, self.config.max_presses)
 
     def start_trial(self, trial_id: int, duration_s: float, condition: Condition) -> Future:
-        """Start a trial at the next control step: the scene reset, a fresh controller for
-        ``condition``, a timer of ``duration_s`` [s]. ConditionError (a bad map) and
-        ValueError (a bad duration) are raised here; TrialError (one is running) comes
-        through the future."""
+        """See :meth:`LiveSession.start_trial`; ConditionError and ValueError are raised here."""
         TrialClock(duration_s, 0.0)  # validates the duration before anything is queued
         controller = self._controllers.build(condition, self._state_dim)
         return self._command("start", (int(trial_id), float(duration_s), controller))
 
-    def pause(self) -> Future:
-        """Hold the robot and stop the trial's timer (TrialError: no trial running)."""
-        return self._command("pause")
-
-    def resume(self) -> Future:
-        return self._command("resume")
-
-    def abort(self) -> Future:
-        """End the running trial now, reason ``aborted``."""
-        return self._command("abort")
-
     def status(self) -> dict[str, Any]:
-        """What the participant may see: t_left [s] or None, subtasks {grab, pour, dispose:
-        trial time [s] or None}, mode (a neutral label, mode switching only, else None),
-        latency_ms (the client's round trip) or None, running, paused."""
         with self._status_lock:
             out = dict(self._status)
         out["subtasks"] = dict(out["subtasks"])
         return out
-
-    def status_message(self) -> dict[str, Any]:
-        """:meth:`status` as a message for the participant's WebSocket."""
-        return {"type": "status", **self.status()}
 
     def stats(self) -> dict[str, Any]:
         """Loop health for the experimenter: timing (rate_hz, missed, skipped, tick p50/p99
@@ -216,12 +193,6 @@ class SessionRuntime:
                 break
             future.set_exception(SessionClosedError("the live session closed before the command ran"))
         self._server.stop()
-
-    def __enter__(self) -> SessionRuntime:
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.close()
 
     # --- the loop ----------------------------------------------------------------------
     def _command(self, kind: str, payload: Any = None) -> Future:

@@ -48,9 +48,10 @@ from app.live.channel import InputChannel
 from app.live.conditions import Condition, ControllerFactory
 from app.live.errors import ConditionError, LiveError, SessionClosedError
 from app.live.heap import freeze_long_lived
-from app.live.threads import realtime_here
 from app.live.runtime import EventCallback, RuntimeConfig, SessionRuntime, TrialEndCallback
+from app.live.session import LiveSession
 from app.live.sinks import SampleSink
+from app.live.threads import realtime_here
 from app.live.trial import SUBTASKS, TrialClock, TrialSummary
 
 log = logging.getLogger(__name__)
@@ -87,7 +88,7 @@ class RemoteInputState:
         return call
 
 
-class WorkerSessionRuntime:
+class WorkerSessionRuntime(LiveSession):
     """A :class:`SessionRuntime` in a child process (see the module docstring). The
     constructor returns once the worker's world and viser server run; RuntimeError
     (with the worker's reason) if it cannot start."""
@@ -134,7 +135,7 @@ class WorkerSessionRuntime:
         if hello[0] != "ready":
             self._kill()
             raise RuntimeError(f"the live session worker could not start: {hello[1]}")
-        self.port: int = hello[1]
+        self._port: int = hello[1]
         self.pid: int = self._process.pid
         self._reader = threading.Thread(target=self._read, name=f"live-{name}-reader", daemon=True)
         self._reader.start()
@@ -142,6 +143,10 @@ class WorkerSessionRuntime:
         self._writer.start()
 
     # --- the interface of SessionRuntime --------------------------------------------------
+    @property
+    def port(self) -> int:
+        return self._port
+
     @property
     def alive(self) -> bool:
         """False once the runtime closed or its worker died."""
@@ -162,7 +167,7 @@ class WorkerSessionRuntime:
         elif condition.action_map is not None:
             raise ConditionError("a live session in a worker process needs the map's folder (map_path), "
                                  "not a loaded map")
-        future = self._request("start", (int(trial_id), float(duration_s), condition))
+        future = self._command("start", (int(trial_id), float(duration_s), condition))
         future.add_done_callback(lambda f: self._started(f, int(trial_id), float(duration_s)))
         return future
 
@@ -173,32 +178,20 @@ class WorkerSessionRuntime:
         if future.exception() is None and self._running_trial != trial_id and not ended:
             self._hear("trial_start", {"trial_id": trial_id, "duration_s": duration_s})
 
-    def pause(self) -> Future:
-        return self._request("pause")
-
-    def resume(self) -> Future:
-        return self._request("resume")
-
-    def abort(self) -> Future:
-        return self._request("abort")
-
     def status(self) -> dict[str, Any]:
         out = dict(self._status)
         out["subtasks"] = dict(out["subtasks"])
         return out
 
-    def status_message(self) -> dict[str, Any]:
-        return {"type": "status", **self.status()}
-
     def stats(self) -> dict[str, Any]:
         """The worker's loop statistics (as :meth:`SessionRuntime.stats`) and its pid;
         SessionClosedError if it is gone, TimeoutError if it does not answer."""
-        stats = self._request("stats").result(REPLY_TIMEOUT_S)
+        stats = self._command("stats").result(REPLY_TIMEOUT_S)
         return {**stats, "worker_pid": self.pid}
 
     def joint_positions(self) -> Any:
         """The arm's joint positions now (7,) [rad], from the worker."""
-        return self._request("joint_positions").result(REPLY_TIMEOUT_S)
+        return self._command("joint_positions").result(REPLY_TIMEOUT_S)
 
     def close(self) -> None:
         """Stop the worker (a running trial ends as ``aborted`` and is reported first)."""
@@ -215,12 +208,6 @@ class WorkerSessionRuntime:
             log.error("live session worker %s did not stop; killing it", self.name)
             self._kill()
         self._fail_pending()
-
-    def __enter__(self) -> WorkerSessionRuntime:
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.close()
 
     # --- the pipe ---------------------------------------------------------------------------
     def _send(self, message: tuple) -> None:
@@ -254,7 +241,7 @@ class WorkerSessionRuntime:
             except (OSError, ValueError):  # the worker is gone; the reader handles that
                 return
 
-    def _request(self, kind: str, payload: Any = None) -> Future:
+    def _command(self, kind: str, payload: Any = None) -> Future:
         future: Future = Future()
         rid = next(self._ids)
         self._pending[rid] = future

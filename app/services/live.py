@@ -29,6 +29,7 @@ from app.live.control import ControlSeats
 from app.live.heap import freeze_long_lived
 from app.live.registry import LiveSessions
 from app.live.runtime import SessionRuntime
+from app.live.session import LiveSession
 from app.live.sinks import SampleWriterSink
 from app.live.trial import TrialSummary
 from app.live.worker import WorkerSessionRuntime
@@ -56,7 +57,7 @@ class LiveHub:
         self._keys: dict[int, str] = {}  # participant id -> live key
         self._owner: dict[str, int] = {}  # live key -> participant id
         self._trial: dict[int, int] = {}  # participant id -> running trial id
-        self.builders: dict[str, Callable[[], SessionRuntime]] = {}  # keys of non-participant sessions
+        self.builders: dict[str, Callable[[], LiveSession]] = {}  # keys of non-participant sessions
         self.seats = ControlSeats()  # which of a participant's connections controls (two tabs)
         self._lock = threading.Lock()
         self._events: queue.SimpleQueue[tuple[int, storage.NewEvent] | None] = queue.SimpleQueue()
@@ -66,7 +67,7 @@ class LiveHub:
         self._worker = ThreadPoolExecutor(1, thread_name_prefix="live-trial-end")
 
     # --- runtimes -------------------------------------------------------------------------
-    def _build(self, key: str) -> SessionRuntime:
+    def _build(self, key: str) -> LiveSession:
         special = self.builders.get(key)
         if special is not None:
             return special()
@@ -88,11 +89,11 @@ class LiveHub:
                 self._keys[participant_id], self._owner[key] = key, participant_id
             return self._keys[participant_id]
 
-    def runtime(self, participant_id: int) -> SessionRuntime:
+    def runtime(self, participant_id: int) -> LiveSession:
         """The participant's runtime, started on first use (about a second)."""
         return self.sessions.get_or_create(self.key_of(participant_id))
 
-    def existing(self, participant_id: int) -> SessionRuntime | None:
+    def existing(self, participant_id: int) -> LiveSession | None:
         key = self._keys.get(participant_id)
         return None if key is None else self.sessions.get(key)
 
