@@ -14,11 +14,11 @@ import json
 import math
 import time
 from dataclasses import dataclass, field
-from urllib.parse import urlsplit
 
 import httpx
 import websockets
 
+from app.pilot.page_input import FrameClock, input_frame, ws_base
 from app.sim.viewer.wire import POSE_MESSAGES, SUBPROTOCOL, decode_frame
 
 
@@ -48,11 +48,6 @@ class PageLoad:
         """Pose frames per second that arrived in [start, end]."""
         n = sum(1 for t in self.pose_frames if start <= t <= end)
         return n / max(end - start, 1e-9)
-
-
-def ws_base(base_url: str) -> str:
-    parts = urlsplit(base_url)
-    return parts._replace(scheme="wss" if parts.scheme == "https" else "ws").geturl().rstrip("/")
 
 
 class Page:
@@ -129,26 +124,18 @@ class Page:
     async def run(self, stop: asyncio.Event) -> None:
         """Stick input at ``rate_hz`` until ``stop`` is set (absolute schedule: no drift)."""
         assert self._session is not None
-        period, seq = 1.0 / self.rate_hz, 0
-        await asyncio.sleep(self.phase * period)
-        t0 = next_at = time.monotonic()
-        buttons = {"gripper": 0, "reset": 0, "mode": 0}
+        await asyncio.sleep(self.phase / self.rate_hz)
+        clock, seq = FrameClock(self.rate_hz), 0
         while not stop.is_set():
-            now = time.monotonic()
-            x, y = circle_stick(now - t0)
+            t = clock.elapsed()
             try:
-                await self._session.send(json.dumps({"type": "input", "seq": seq, "t": (now - t0) * 1e3,
-                                                     "axes": [x, y], "buttons": buttons}))
+                await self._session.send(input_frame(seq, circle_stick(t), t_ms=t * 1e3))
             except websockets.ConnectionClosed as exc:
                 self.load.errors.append(f"session socket closed: {exc}")
                 return
             seq += 1
             self.load.inputs_sent = seq
-            next_at += period
-            delay = next_at - time.monotonic()
-            if delay < -period:  # fell behind (a busy machine): keep the rate, skip the backlog
-                next_at = time.monotonic()
-            await asyncio.sleep(max(0.0, delay))
+            await asyncio.sleep(clock.wait_s())
 
     async def close(self) -> None:
         for ws in (self._viser, self._session):

@@ -19,11 +19,11 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
-from urllib.parse import urlsplit
 
 import httpx
 from websockets.sync.client import connect
 
+from app.pilot.page_input import BUTTONS, FrameClock, input_frame, ws_base
 from app.pilot.steering import Command, ConstantSteering, Steering
 from app.pilot.view import SceneWatcher
 
@@ -84,13 +84,10 @@ class ScriptedParticipant:
     def state(self) -> dict:
         return self._call("GET", "/state")
 
-    def _ws_base(self) -> str:
-        return urlsplit(self.base_url)._replace(scheme="ws").geturl().rstrip("/")
-
     # --- the steps ------------------------------------------------------------------------
     def run_trial(self, step_id: str) -> dict:
         """Start the current trial, steer until it ends, return the next state."""
-        with connect(f"{self._ws_base()}/ws/session/{self.token}", open_timeout=30) as ws:
+        with connect(f"{ws_base(self.base_url)}/ws/session/{self.token}", open_timeout=30) as ws:
             stop = threading.Event()
             latest: dict = {}
 
@@ -111,7 +108,7 @@ class ScriptedParticipant:
             state = self._call("POST", f"/trials/{step_id}/start")
             steering = self.steering
             assert steering is not None
-            watcher = (SceneWatcher(self._ws_base() + state["view"].rstrip("/"))
+            watcher = (SceneWatcher(ws_base(self.base_url) + state["view"].rstrip("/"))
                        if steering.needs_view and state.get("view") else None)
             try:
                 self._steer(ws, steering, watcher, state["step"]["duration_s"], stop, latest)
@@ -131,19 +128,16 @@ class ScriptedParticipant:
     def _steer(self, ws, steering: Steering, watcher: SceneWatcher | None, duration: float,
                stop: threading.Event, latest: dict) -> None:
         steering.start()
-        counts = {"gripper": 0, "reset": 0, "mode": 0}
-        t0 = next_at = time.monotonic()
-        seq = 0
-        while time.monotonic() - t0 < duration + 0.5 and not stop.is_set():
-            t = time.monotonic() - t0
+        counts = dict.fromkeys(BUTTONS, 0)
+        clock, seq = FrameClock(self.rate_hz), 0
+        while clock.elapsed() < duration + 0.5 and not stop.is_set():
+            t = clock.elapsed()
             command = steering.act(t, dict(latest), None if watcher is None else watcher.table())
             for name, n in command.presses.items():
                 counts[name] += int(n)
-            ws.send(json.dumps({"type": "input", "seq": seq, "t": t * 1000.0, "axes": list(command.axes),
-                                "buttons": dict(counts)}))
+            ws.send(input_frame(seq, command.axes, counts, t_ms=t * 1000.0))
             seq += 1
-            next_at += 1.0 / self.rate_hz
-            time.sleep(max(0.0, next_at - time.monotonic()))
+            time.sleep(clock.wait_s())
 
     def answer_questionnaire(self, step: dict) -> dict:
         instrument = self._call("GET", f"/instruments/{step['instrument']}")

@@ -14,6 +14,8 @@ from typing import Any
 import numpy as np
 import pytest
 
+from app.pilot.page_input import FrameClock
+
 
 class ListSink:
     """The trivial sample sink: keeps every sample in a list."""
@@ -71,6 +73,8 @@ class EventLog:
 
 def input_frame(seq: int, axes=(0.0, 0.0), gripper: int = 0, reset: int = 0, mode: int = 0,
                 t: float = 1000.0) -> str:
+    """A page's input frame, written out by hand: ``axes`` may hold anything (tests send bad
+    values that :func:`app.pilot.page_input.input_frame` would not write)."""
     return json.dumps({"type": "input", "seq": seq, "t": t, "axes": list(axes),
                        "buttons": {"gripper": gripper, "reset": reset, "mode": mode}})
 
@@ -90,15 +94,11 @@ class StickFeeder:
         self._thread = threading.Thread(target=self._run, daemon=True)
 
     def _run(self) -> None:
-        # absolute deadlines, as a display's animation frames: a wait after each send would
-        # make the rate 1 / (period + send time), a client slower than the loop
-        start = time.monotonic()
-        deadline = start
+        clock = FrameClock(1.0 / self.period)  # absolute deadlines, as a display's frames
         while not self._stop.is_set():
-            self.replies += self.channel.receive(input_frame(next(self._seq), self.stick(time.monotonic() - start),
+            self.replies += self.channel.receive(input_frame(next(self._seq), self.stick(clock.elapsed()),
                                                              **self.buttons))
-            deadline += self.period
-            self._stop.wait(max(0.0, deadline - time.monotonic()))
+            self._stop.wait(clock.wait_s())
 
     def __enter__(self) -> StickFeeder:
         self._thread.start()

@@ -1,0 +1,57 @@
+"""What a participant's page sends, and when: shared by the scripted participant, the
+load test's pages and the tests.
+
+- :func:`input_frame`: one ``input`` message of the session WebSocket, as the page's
+  gamepad loop writes it (axes in [-1, 1], button press counters since the page loaded).
+- :class:`FrameClock`: sends on absolute deadlines at the display's rate, as
+  ``requestAnimationFrame`` does. Waiting one period after each send would make the
+  rate 1 / (period + send time), a client slower than the loop, which the loop's
+  phase lock rightly does not follow. A client that falls more than a period behind
+  (a busy machine) skips the backlog instead of bursting.
+- :func:`ws_base`: the WebSocket origin of an http(s) base URL.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Mapping, Sequence
+from urllib.parse import urlsplit
+
+BUTTONS = ("gripper", "reset", "mode")
+
+
+def input_frame(seq: int, axes: Sequence[float] = (0.0, 0.0), buttons: Mapping[str, int] | None = None,
+                t_ms: float = 1000.0) -> str:
+    """The JSON text of one input message: ``seq`` increasing per connection, ``t_ms`` the
+    page's clock [ms], ``buttons`` press counters (missing ones are 0)."""
+    counts = {name: int((buttons or {}).get(name, 0)) for name in BUTTONS}
+    return json.dumps({"type": "input", "seq": int(seq), "t": float(t_ms),
+                       "axes": [float(a) for a in axes], "buttons": counts})
+
+
+class FrameClock:
+    """Absolute send deadlines at ``rate_hz``: ``wait_s()`` after each send says how long
+    to sleep until the next one (time.monotonic)."""
+
+    def __init__(self, rate_hz: float = 60.0, start: float | None = None) -> None:
+        self.period = 1.0 / rate_hz
+        self.start = time.monotonic() if start is None else start
+        self._next = self.start
+
+    def elapsed(self) -> float:
+        """Seconds since the clock started."""
+        return time.monotonic() - self.start
+
+    def wait_s(self) -> float:
+        self._next += self.period
+        now = time.monotonic()
+        if now - self._next > self.period:  # more than a period behind: keep the rate, skip the backlog
+            self._next = now
+        return max(0.0, self._next - now)
+
+
+def ws_base(base_url: str) -> str:
+    """``http://host:port/`` -> ``ws://host:port`` (https -> wss)."""
+    parts = urlsplit(base_url)
+    return parts._replace(scheme="wss" if parts.scheme == "https" else "ws").geturl().rstrip("/")
