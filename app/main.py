@@ -30,6 +30,8 @@ from app.services.flow import Flow
 from app.services.live import LiveHub
 from app.startup import ensure_admin_account, ensure_default_study, recover
 
+HEALTH_DB_MAX_AGE_S = 1.0  # the health route's database check is shared by callers within this [s]
+
 
 def migrate_when_reachable(url: str, wait_s: float) -> None:
     """Apply the migrations, waiting up to ``wait_s`` for the database to answer (a
@@ -90,7 +92,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         The dashboard polls it to warn the experimenter of an outage."""
         ctx = app.state.ctx
         writer = ctx.live.writer_status()
-        return {"ok": True, "database": ctx.db.backend, "database_reachable": ctx.db.reachable(),
+        return {"ok": True, "database": ctx.db.backend, "database_reachable": ctx.db.reachable(max_age_s=HEALTH_DB_MAX_AGE_S),
                 "live_sessions": len(ctx.live.sessions), "sample_writer": writer["state"],
                 "samples_pending": writer["pending"], "failing_since": writer["failing_since"]}
 

@@ -8,6 +8,8 @@ database builds a :class:`Database` from a URL and disposes of it.
 
 from __future__ import annotations
 
+import threading
+import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -119,6 +121,8 @@ class Database:
         self.engine: Engine = make_engine(self.url, busy_timeout_s=busy_timeout_s, echo=echo)
         self.sessionmaker: sessionmaker[Session] = sessionmaker(
             self.engine, expire_on_commit=False)
+        self._check_lock = threading.Lock()
+        self._last_check: tuple[float, bool] | None = None  # (time.monotonic(), reachable)
 
     @property
     def backend(self) -> str:
@@ -131,14 +135,29 @@ class Database:
         with self.sessionmaker() as session:
             yield session
 
-    def reachable(self) -> bool:
-        """Does the database answer a trivial query now? (Within the connection timeout.)"""
+    def reachable(self, max_age_s: float = 0.0) -> bool:
+        """Does the database answer a trivial query now? (Within the connection timeout.)
+
+        max_age_s: an answer found at most this long ago [s] will do. The health route
+        polled by every open dashboard uses it, so that they share one query a second,
+        and while a check is under way (a database away can take its connection timeout)
+        the others get the last answer instead of queueing more checks."""
+        last = self._last_check
+        if last is not None and time.monotonic() - last[0] <= max_age_s:
+            return last[1]
+        if not self._check_lock.acquire(blocking=last is None):
+            return last[1]  # type: ignore[index]  # last is not None here
         try:
-            with self.engine.connect() as connection:
-                connection.exec_driver_sql("SELECT 1")
-            return True
-        except Exception:  # noqa: BLE001 - any failure means "not now"
-            return False
+            try:
+                with self.engine.connect() as connection:
+                    connection.exec_driver_sql("SELECT 1")
+                ok = True
+            except Exception:  # noqa: BLE001 - any failure means "not now"
+                ok = False
+            self._last_check = (time.monotonic(), ok)
+            return ok
+        finally:
+            self._check_lock.release()
 
     def dispose(self) -> None:
         """Close every pooled connection."""

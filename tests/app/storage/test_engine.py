@@ -74,3 +74,22 @@ def test_two_databases_are_independent(tmp_path):
         with b.session() as session:
             assert storage.list_studies(session) == []
         assert "study.db" not in repr(a) and "a.db" in repr(a)
+
+
+def test_reachable_answers_from_a_fresh_check_or_one_young_enough(private_postgres):
+    """PostgreSQL stopped and started: a check says so at once; an answer at most
+    max_age_s old is reused (the health route shares one check a second)."""
+    from tests.app.conftest import admin_execute, database_url
+
+    admin_execute(private_postgres.admin_url, "CREATE DATABASE reach")
+    db = Database(database_url(private_postgres.admin_url, "reach"))
+    try:
+        assert db.reachable()
+        private_postgres.stop()
+        assert db.reachable(max_age_s=60.0)  # the answer of a moment ago
+        assert not db.reachable()  # a fresh check
+        assert not db.reachable(max_age_s=60.0)
+        private_postgres.start()
+        assert db.reachable()
+    finally:
+        db.dispose()
