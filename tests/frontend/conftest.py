@@ -110,6 +110,26 @@ def enrol(server: ServerProcess, code: str | None = None) -> dict:
     return r.json()
 
 
+def no_view(page) -> None:
+    """Leave the 3-D view out (software WebGL in a headless browser is slow; the whole-study
+    test renders it)."""
+    page.route("**/viser/**", lambda route: route.abort())
+
+
+def open_first_trial(context, link: str):
+    """A new page of ``context`` on a participant's link, through consent and the controller
+    check to the first trial, running, its session socket open (the 3-D view left out)."""
+    page = context.new_page()
+    no_view(page)
+    page.goto(link)
+    page.check("#consent-box")
+    page.get_by_role("button", name="I agree — begin").click()
+    page.get_by_role("button", name="The controls work — continue").click()
+    page.click("#start-trial")
+    page.wait_for_selector("#connection.open")
+    return page
+
+
 def participant_context(browser, **options):
     """A browser context as a participant's: a gamepad-capable page on a laptop screen."""
     context = browser.new_context(viewport={"width": 1280, "height": 900}, **options)

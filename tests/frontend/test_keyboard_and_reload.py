@@ -7,17 +7,11 @@ import pytest
 
 from app import storage
 from app.db import Database
-from tests.frontend.conftest import enrol, participant_context
+from tests.frontend.conftest import enrol, no_view, open_first_trial, participant_context
 
 pytestmark = pytest.mark.slow
 
 DIAGONAL = 2 ** -0.5
-
-
-def no_view(page) -> None:
-    """Leave the 3-D view out (software WebGL in a headless browser is slow; the whole-study
-    test renders it)."""
-    page.route("**/viser/**", lambda route: route.abort())
 
 
 def tab_to(page, selector: str, limit: int = 25) -> None:
@@ -116,14 +110,7 @@ def test_the_keyboard_alone_runs_a_trial(server, browser, artifacts):
 def test_a_reload_mid_trial_and_mid_questionnaire_comes_back(server, browser, artifacts):
     enrolled = enrol(server)
     ctx = participant_context(browser)
-    page = ctx.new_page()
-    no_view(page)
-    page.goto(enrolled["link"])
-    page.check("#consent-box")
-    page.get_by_role("button", name="I agree — begin").click()
-    page.get_by_role("button", name="The controls work — continue").click()
-    page.click("#start-trial")
-    page.wait_for_selector("#connection.open")
+    page = open_first_trial(ctx, enrolled["link"])
 
     # reload in mid-trial: back on the trial screen (no new check), the keys drive again
     page.reload()

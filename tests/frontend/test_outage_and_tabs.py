@@ -14,8 +14,7 @@ from app.db import Database
 from tests.app.conftest import admin_execute, database_url, private_postgres  # noqa: F401 (fixture)
 from tests.app.faults.conftest import Page, protocol_file, wait_for
 from tests.app.server.conftest import ServerProcess
-from tests.frontend.conftest import admin_context, enrol, participant_context
-from tests.frontend.test_keyboard_and_reload import no_view
+from tests.frontend.conftest import admin_context, enrol, no_view, open_first_trial, participant_context
 
 pytestmark = pytest.mark.slow
 
@@ -33,9 +32,7 @@ def test_the_dashboard_warns_of_a_database_outage_and_a_trial_ending_in_it_is_ke
         enrolled = enrol(server)
         base = f"{server.url}/api/p/{enrolled['token']}"
         assert httpx.post(base + "/consent").status_code == 200
-        participant = Page(server.url, enrolled["token"])
-        participant.axes = [0.5, 0.2]
-        participant.sending.set()
+        participant = Page(server.url, enrolled["token"], axes=[0.5, 0.2])
         dashboard = ctx.new_page()
         dashboard.goto(server.url + "/admin/live")
         dashboard.wait_for_selector("#writer")
@@ -86,14 +83,7 @@ def test_an_older_tab_is_told_that_a_newer_one_controls_the_robot(browser, tmp_p
     ctx = participant_context(browser)
     try:
         enrolled = enrol(server)
-        first = ctx.new_page()
-        no_view(first)
-        first.goto(enrolled["link"])
-        first.check("#consent-box")
-        first.get_by_role("button", name="I agree — begin").click()
-        first.get_by_role("button", name="The controls work — continue").click()
-        first.click("#start-trial")
-        first.wait_for_selector("#connection.open")
+        first = open_first_trial(ctx, enrolled["link"])
         assert first.locator("#other-tab").count() == 0
 
         second = ctx.new_page()

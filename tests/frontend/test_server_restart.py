@@ -9,8 +9,7 @@ import pytest
 from app import storage
 from app.db import Database
 from tests.app.server.conftest import ServerProcess
-from tests.frontend.conftest import enrol, participant_context
-from tests.frontend.test_keyboard_and_reload import no_view
+from tests.frontend.conftest import enrol, open_first_trial, participant_context
 
 pytestmark = pytest.mark.slow
 
@@ -19,14 +18,7 @@ def test_the_page_comes_back_after_a_server_restart(browser, tmp_path, artifacts
     server = ServerProcess(f"sqlite:///{tmp_path / 'study.db'}", tmp_path, protocol="short").start()
     enrolled = enrol(server)
     ctx = participant_context(browser)
-    page = ctx.new_page()
-    no_view(page)
-    page.goto(enrolled["link"])
-    page.check("#consent-box")
-    page.get_by_role("button", name="I agree — begin").click()
-    page.get_by_role("button", name="The controls work — continue").click()
-    page.click("#start-trial")
-    page.wait_for_selector("#connection.open")
+    page = open_first_trial(ctx, enrolled["link"])
     page.keyboard.down("ArrowUp")
     page.wait_for_timeout(1500)
 

@@ -13,6 +13,7 @@ from typing import Any
 import yaml
 from websockets.sync.client import connect
 
+from app.pilot.page_input import BUTTONS, FrameClock, input_frame, ws_base
 from app.startup import protocol_text
 
 
@@ -38,13 +39,16 @@ def wait_for(predicate: Callable[[], Any], timeout_s: float, what: str, every_s:
 class Page:
     """A participant page on the session WebSocket: stick input at 60 Hz from a thread
     (``axes`` and ``buttons`` may be changed meanwhile), every message kept with its arrival
-    time [s, monotonic]."""
+    time [s, monotonic]. Given ``axes``, it sends from the start; otherwise once
+    ``sending`` is set."""
 
-    def __init__(self, base_url: str, token: str) -> None:
-        self.ws = connect(base_url.replace("http", "ws", 1) + f"/ws/session/{token}", open_timeout=30)
-        self.axes = [0.0, 0.0]
-        self.buttons = {"gripper": 0, "reset": 0, "mode": 0}
+    def __init__(self, base_url: str, token: str, axes: list[float] | None = None) -> None:
+        self.ws = connect(ws_base(base_url) + f"/ws/session/{token}", open_timeout=30)
+        self.axes = list(axes) if axes is not None else [0.0, 0.0]
+        self.buttons = dict.fromkeys(BUTTONS, 0)
         self.sending = threading.Event()
+        if axes is not None:
+            self.sending.set()
         self.messages: list[tuple[float, dict]] = []
         self._stop = threading.Event()
         self._threads = [threading.Thread(target=self._send, daemon=True),
@@ -53,17 +57,15 @@ class Page:
             t.start()
 
     def _send(self) -> None:
-        seq, next_at = 0, time.monotonic()
+        clock, seq = FrameClock(60.0), 0
         while not self._stop.is_set():
             if self.sending.is_set():
                 try:
-                    self.ws.send(json.dumps({"type": "input", "seq": seq, "t": seq * 16.7, "axes": list(self.axes),
-                                             "buttons": dict(self.buttons)}))
+                    self.ws.send(input_frame(seq, self.axes, self.buttons, t_ms=clock.elapsed() * 1e3))
                 except Exception:  # noqa: BLE001 - the socket closed
                     return
                 seq += 1
-            next_at += 1 / 60
-            time.sleep(max(0.0, next_at - time.monotonic()))
+            time.sleep(clock.wait_s())
 
     def _read(self) -> None:
         try:

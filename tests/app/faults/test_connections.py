@@ -50,22 +50,22 @@ def samples_of(server, participant_id: int) -> dict[str, np.ndarray]:
     return cols
 
 
+def start_trial(base: str) -> None:
+    assert httpx.post(base + "/trials/c1.trial1/start", timeout=30).json()["running"]
+
+
 def end_of_trial(base: str) -> None:
     wait_for(lambda: not httpx.get(base + "/state").json()["running"], TRIAL_S + 20, "the trial's end")
 
 
 def test_a_dropped_connection_stops_the_robot_until_it_returns(running):
     server, enrolled, token, base = running
-    page = Page(server.url, token)
-    page.axes = [0.7, 0.3]
-    page.sending.set()
-    assert httpx.post(base + "/trials/c1.trial1/start", timeout=30).json()["running"]
+    page = Page(server.url, token, axes=[0.7, 0.3])
+    start_trial(base)
     time.sleep(3.0)
     page.close()  # the network goes away
     time.sleep(3.0)
-    back = Page(server.url, token)  # the page reconnects
-    back.axes = [0.7, 0.3]
-    back.sending.set()
+    back = Page(server.url, token, axes=[0.7, 0.3])  # the page reconnects
     end_of_trial(base)
     back.close()
 
@@ -88,10 +88,8 @@ def test_a_dropped_connection_stops_the_robot_until_it_returns(running):
 
 def test_two_tabs_on_one_link_only_the_newest_controls(running):
     server, enrolled, token, base = running
-    first = Page(server.url, token)
-    first.axes = [0.6, 0.3]
-    first.sending.set()
-    assert httpx.post(base + "/trials/c1.trial1/start", timeout=30).json()["running"]
+    first = Page(server.url, token, axes=[0.6, 0.3])
+    start_trial(base)
     time.sleep(2.0)
     second = Page(server.url, token)  # the same link in another tab
     told = wait_for(lambda: first.of("control"), 5, "the first tab being told")[0]

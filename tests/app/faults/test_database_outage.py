@@ -41,9 +41,7 @@ def test_the_trial_survives_a_database_outage_and_loses_no_sample(private_postgr
         admin = server.admin()  # logged in while the database is there
         base = f"{server.url}/api/p/{token}"
         assert httpx.post(base + "/consent").status_code == 200
-        page = Page(server.url, token)
-        page.axes = [0.6, 0.3]
-        page.sending.set()
+        page = Page(server.url, token, axes=[0.6, 0.3])
         state = httpx.post(base + "/trials/c1.trial1/start", timeout=30).json()
         assert state["running"]
         time.sleep(3.0)
