@@ -21,9 +21,14 @@ from dataclasses import dataclass
 class PhaseLockConfig:
     """lead_s: wanted time from an input's arrival to the start of the tick using it [s];
     gain: fraction of the phase error corrected per tick; max_shift: the largest shift of
-    one deadline, as a fraction of the period."""
+    one deadline, as a fraction of the period.
 
-    lead_s: float = 0.002
+    The lead is the room for jitter in the input's arrival: an input later than that
+    misses its tick and waits a whole period. With 8 sessions on 2 cores (``bench live``)
+    a lead of 2 ms gave an input-to-flush p99 of 17 to 21 ms in 3 of 6 runs; 5 ms gave
+    7.4 to 9.1 ms in 3 of 3, for a median 3 ms longer (5.9 ms)."""
+
+    lead_s: float = 0.005
     gain: float = 0.2
     max_shift: float = 0.005
 

@@ -24,9 +24,10 @@ with :class:`SessionClosedError`, :attr:`alive` turns False and the registry
 builds a new one on the next connection; a trial that was running is reported
 to ``on_trial_end`` as ``aborted`` with what the server had heard of it. A worker
 that hangs (sends nothing for ``HANG_TIMEOUT_S``) is killed and handled the same
-way. Nothing the server does waits on the pipe: its messages go through a bounded
-queue that a writer thread sends, so a worker that stops reading cannot stall the
-server's event loop (input beyond the queue is dropped; a request fails).
+way. Nothing the server does waits on the pipe: a message goes out at once when the
+socket has room, else into a bounded queue that a writer thread sends, so a worker
+that stops reading cannot stall the server's event loop (input beyond the queue is
+dropped; a request fails).
 """
 
 from __future__ import annotations
@@ -36,6 +37,7 @@ import itertools
 import logging
 import multiprocessing
 import queue
+import select
 import threading
 import time
 from collections.abc import Sequence
@@ -104,6 +106,7 @@ class WorkerSessionRuntime(LiveSession):
         self.last_summary: TrialSummary | None = None
         self._send_lock = threading.Lock()
         self._outgoing: queue.Queue[tuple | None] = queue.Queue(maxsize=SEND_QUEUE)
+        self._queued = 0  # messages in the queue or in the writer's hands, under _send_lock
         self.input_dropped = 0  # input calls dropped because the worker did not take them
         self._pending: dict[int, Future] = {}
         self._ids = itertools.count(1)
@@ -115,6 +118,8 @@ class WorkerSessionRuntime(LiveSession):
                                         "latency_ms": None, "running": False, "paused": False}
         ctx = multiprocessing.get_context("spawn")  # never fork a server's threads
         self._conn, child = ctx.Pipe(duplex=True)
+        self._room = select.poll()
+        self._room.register(self._conn.fileno(), select.POLLOUT)
         self.input = RemoteInputState(self._send)
         # a spawned child starts with this process's environment (MENAGERIE_ROOT...)
         self._process = ctx.Process(target=worker_main, args=(child, config, name, [str(p) for p in preload_maps]),
@@ -200,8 +205,11 @@ class WorkerSessionRuntime(LiveSession):
                 return
             self._closed = True
             self.input.closed = True
-        self._enqueue(("close",), block_s=1.0)
-        self._enqueue(None, block_s=1.0)  # the writer's end
+        try:
+            self._post(("close",), block_s=1.0)
+        except SessionClosedError:
+            pass
+        self._post(None, block_s=1.0)  # the writer's end
         self._reader.join(timeout=10.0)  # the worker's last batch, then its end of the pipe closes
         self._process.join(timeout=5.0)
         if self._process.is_alive():
@@ -211,12 +219,12 @@ class WorkerSessionRuntime(LiveSession):
 
     # --- the pipe ---------------------------------------------------------------------------
     def _send(self, message: tuple) -> None:
-        """Queue a message for the worker without waiting. Input the worker has not taken
+        """Send a message to the worker without waiting. Input the worker has not taken
         (a full queue: it is not reading) is dropped; anything else raises
         SessionClosedError, as does a stopped worker."""
         if self._dead:
             raise SessionClosedError("the live session's worker has stopped")
-        if self._enqueue(message):
+        if self._post(message):
             return
         if message[0] == "input":
             self.input_dropped += 1
@@ -225,21 +233,51 @@ class WorkerSessionRuntime(LiveSession):
             return
         raise SessionClosedError("the live session's worker is not responding")
 
-    def _enqueue(self, message: tuple | None, block_s: float = 0.0) -> bool:
+    def _post(self, message: tuple | None, block_s: float = 0.0) -> bool:
+        """Send at once when nothing is queued and the socket has room (the usual case: no
+        thread hop, so input reaches the loop with the least delay), else queue it for the
+        writer thread; False if the queue is full (after ``block_s`` [s])."""
+        with self._send_lock:  # never held across a send that could block
+            if message is not None and self._queued == 0 and self._has_room():
+                try:
+                    self._conn.send(message)
+                    return True
+                except (OSError, ValueError) as exc:
+                    raise SessionClosedError("the live session's worker has stopped") from exc
+            try:
+                self._outgoing.put_nowait(message)
+                self._queued += 1
+                return True
+            except queue.Full:
+                pass
+        if block_s <= 0:
+            return False
         try:
-            self._outgoing.put(message, timeout=block_s) if block_s else self._outgoing.put_nowait(message)
-            return True
+            self._outgoing.put(message, timeout=block_s)
         except queue.Full:
+            return False
+        with self._send_lock:
+            self._queued += 1
+        return True
+
+    def _has_room(self) -> bool:
+        # a Unix socket polls writable while at most a quarter of its send buffer (about
+        # 200 kB) is in use, so one message, at most a few kB, is taken without blocking
+        try:
+            return bool(self._room.poll(0))
+        except (OSError, ValueError):
             return False
 
     def _write(self) -> None:
-        """The writer thread: sends the queued messages in order; the only caller that
-        may block on the pipe."""
+        """The writer thread: sends what was queued, in order; the only sender that may
+        block on the socket (a worker that stopped reading)."""
         while (message := self._outgoing.get()) is not None:
             try:
                 self._conn.send(message)
             except (OSError, ValueError):  # the worker is gone; the reader handles that
                 return
+            with self._send_lock:
+                self._queued -= 1
 
     def _command(self, kind: str, payload: Any = None) -> Future:
         future: Future = Future()
@@ -279,7 +317,7 @@ class WorkerSessionRuntime(LiveSession):
         except Exception:  # noqa: BLE001 - a broken message: the worker is unusable
             log.exception("live session worker %s sent a broken message", self.name)
         self._dead = True
-        self._enqueue(None)  # ends the writer (if it is stuck in a send, the dead pipe ends it)
+        self._post(None)  # ends the writer (if it is stuck in a send, the dead socket ends it)
         if not self._closed:
             log.error("live session worker %s (pid %s) stopped unexpectedly (exit code %s)", self.name,
                       self.pid, self._process.exitcode)

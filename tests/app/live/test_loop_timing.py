@@ -36,16 +36,17 @@ def simulate(lock: PhaseLock | None, client_period: float, ticks: int, phase: fl
 def test_the_lock_brings_ticks_to_just_after_the_input(phase):
     free, _ = simulate(None, PERIOD, 600, phase)
     locked, starts = simulate(PhaseLock(PERIOD), PERIOD, 600, phase)
-    assert np.median(locked[-120:]) == pytest.approx(0.002, abs=0.0005)  # the configured lead
+    assert np.median(locked[-120:]) == pytest.approx(PhaseLockConfig().lead_s, abs=0.0005)  # the configured lead
     assert np.ptp(free) < 1e-9  # a free loop keeps whatever phase it started with
     assert np.max(np.abs(np.diff(starts) - PERIOD)) <= 0.005 * PERIOD + 1e-12  # phase moves, rate stays
 
 
-def test_with_jitter_the_lead_grows_so_few_inputs_wait_a_whole_period():
+def test_with_jitter_within_the_lead_almost_no_input_waits_a_whole_period():
+    lead = PhaseLockConfig().lead_s
     locked, _ = simulate(PhaseLock(PERIOD), PERIOD, 1200, 0.6, jitter_s=0.002, seed=3)
     tail = locked[-600:]
-    assert np.percentile(tail, 50) < 0.005
-    assert np.mean(tail > PERIOD / 2) < 0.1
+    assert np.percentile(tail, 50) < lead + 0.002
+    assert np.mean(tail > PERIOD / 2) < 0.01  # what would put a p99 above 10 ms
 
 
 def test_a_client_at_another_rate_is_not_followed():
