@@ -25,8 +25,9 @@ class PhaseLockConfig:
 
     The lead is the room for jitter in the input's arrival: an input later than that
     misses its tick and waits a whole period. With 8 sessions on 2 cores (``bench live``)
-    a lead of 2 ms gave an input-to-flush p99 of 17 to 21 ms in 3 of 6 runs; 5 ms gave
-    7.4 to 9.1 ms in 3 of 3, for a median 3 ms longer (5.9 ms)."""
+    a lead of 2 ms gave an input-to-flush p99 of 4.3 to 4.9 ms in 3 runs of 5 and 17 to
+    21 ms in the other 2; 5 ms gave 7.4 to 9.1 ms in 3 of 3, for a median 3 ms longer
+    (5.9 ms)."""
 
     lead_s: float = 0.005
     gain: float = 0.2

@@ -252,13 +252,15 @@ class WorkerSessionRuntime(LiveSession):
                 pass
         if block_s <= 0:
             return False
+        with self._send_lock:
+            self._queued += 1  # before the put, so that the writer's decrement follows it
         try:
             self._outgoing.put(message, timeout=block_s)
+            return True
         except queue.Full:
+            with self._send_lock:
+                self._queued -= 1
             return False
-        with self._send_lock:
-            self._queued += 1
-        return True
 
     def _has_room(self) -> bool:
         # a Unix socket polls writable while at most a quarter of its send buffer (about
