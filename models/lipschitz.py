@@ -15,22 +15,30 @@ import torch
 
 from models.layers import ParamSpec
 
+START_VECTOR_SEED_OFFSET = 104729  # keeps the start vectors apart from a seed's init and shuffle streams
+
 
 class SpectralProjector:
     """Projects the constrained parameters of an M-member ensemble in place."""
 
     def __init__(self, specs: Mapping[str, ParamSpec], params: Mapping[str, torch.Tensor],
-                 bound: float, iterations: int = 1, seed: int = 0) -> None:
+                 bound: float, iterations: int = 1, seeds: list[int] | None = None) -> None:
+        """seeds: one per member, for the start vectors of its power iterations
+        (so a member trains alike whichever members share its ensemble); default 0, 1, ..."""
         if bound <= 0:
             raise ValueError(f"Lipschitz bound must be positive, got {bound}")
         self.bound = float(bound)
         self.iterations = int(iterations)
-        g = torch.Generator().manual_seed(seed)
         self._views: dict[str, tuple[int, int]] = {
             n: s.constrain_as for n, s in specs.items() if s.constrain_as is not None}
+        m = next(iter(params.values())).shape[0]
+        seeds = list(range(m)) if seeds is None else list(seeds)
+        if len(seeds) != m:
+            raise ValueError(f"need one seed per member, got {len(seeds)} seeds for {m} members")
+        gens = [torch.Generator().manual_seed(START_VECTOR_SEED_OFFSET + int(s)) for s in seeds]
         self._u: dict[str, torch.Tensor] = {}
         for name, (rows, _) in self._views.items():
-            u = torch.randn(params[name].shape[0], rows, 1, generator=g)
+            u = torch.stack([torch.randn(rows, 1, generator=g) for g in gens])
             self._u[name] = u / u.norm(dim=1, keepdim=True)  # (M, rows, 1)
 
     def _matrix(self, params: Mapping[str, torch.Tensor], name: str) -> torch.Tensor:

@@ -134,7 +134,7 @@ def train_ensemble(variant_id: str, members: list[TupleSplits], seeds: list[int]
     params = {n: t.requires_grad_() for n, t in init_params(specs, seeds).items()}
     opt = torch.optim.Adam(params.values(), lr=config.lr, fused=True)
     projector = (SpectralProjector(specs, params, config.lipschitz_bound, config.power_iterations,
-                                   seed=seeds[0]) if config.lipschitz_bound else None)
+                                   seeds=seeds) if config.lipschitz_bound else None)
     x, xdot = _stack(members, "train")
     m, n = x.shape[0], x.shape[1]
     rows = torch.arange(m).unsqueeze(1)

@@ -2,9 +2,9 @@
 
 With a ``cache`` folder every trained member is kept as a map folder,
 ``CACHE/<task>/<variant>/seed<k>/``, and a later run reuses every member trained
-on the same data with the same settings: a paper-sized grid (hours here) can run in
-parts, variant by variant or after an interruption, and ``eval linearity`` and
-``eval simteleop`` can share the maps of one training.
+on the same data with the same settings and seed, training only the rest: a
+paper-sized grid (hours here) can run in parts, variant by variant or after an
+interruption, and the three experiments can share the maps of one training.
 """
 
 from __future__ import annotations
@@ -69,8 +69,8 @@ def load_cached(folder: Path, variant: str, splits: TupleSplits, seed: int,
 def train_grid(splits: dict[str, TupleSplits], variants: list[str], seeds: list[int],
                config: TrainConfig, progress: bool = True, cache: str | Path | None = None) -> Grid:
     """One ensemble per variant and training-set size: tasks of equal size and all
-    seeds train together. With ``cache``, an ensemble whose members are all cached is
-    loaded instead, and every newly trained member is saved there."""
+    seeds train together. With ``cache``, members found there are loaded, only the
+    others train (as one ensemble), and every newly trained member is saved there."""
     grid: Grid = {task: {} for task in splits}
     by_size: dict[int, list[str]] = defaultdict(list)
     for task, s in splits.items():
@@ -79,19 +79,23 @@ def train_grid(splits: dict[str, TupleSplits], variants: list[str], seeds: list[
     for variant in variants:
         for tasks in by_size.values():
             pairs = [(t, s) for t in tasks for s in seeds]
+            members: list[TrainedMember | None] = [None] * len(pairs)
             if cache_dir is not None:
-                cached = [load_cached(member_folder(cache_dir, t, variant, s), variant, splits[t], s, config)
-                          for t, s in pairs]
-                if all(m is not None for m in cached):
-                    if progress:
-                        print(f"{variant}: {len(pairs)} maps reused from {cache_dir}", file=sys.stderr)
-                    for (t, _), m in zip(pairs, cached):
-                        grid[t].setdefault(variant, []).append(m)
-                    continue
-            trained = train_ensemble(variant, [splits[t] for t, _ in pairs], [s for _, s in pairs],
-                                     config, progress)
-            for (t, s), m in zip(pairs, trained):
+                members = [load_cached(member_folder(cache_dir, t, variant, s), variant, splits[t], s, config)
+                           for t, s in pairs]
+                reused = sum(m is not None for m in members)
+                if reused and progress:
+                    print(f"{variant}: {reused} of {len(pairs)} maps reused from {cache_dir}", file=sys.stderr)
+            # a member trains alike in any ensemble (its own init, shuffle and start-vector
+            # streams), so only the missing ones train
+            missing = [i for i, m in enumerate(members) if m is None]
+            if missing:
+                trained = train_ensemble(variant, [splits[pairs[i][0]] for i in missing],
+                                         [pairs[i][1] for i in missing], config, progress)
+                for i, m in zip(missing, trained):
+                    members[i] = m
+                    if cache_dir is not None:
+                        save_map(m, member_folder(cache_dir, pairs[i][0], variant, pairs[i][1]))
+            for (t, _), m in zip(pairs, members):
                 grid[t].setdefault(variant, []).append(m)
-                if cache_dir is not None:
-                    save_map(m, member_folder(cache_dir, t, variant, s))
     return grid

@@ -54,8 +54,9 @@ def test_eval_regression_json_and_markdown(robottasks9, tmp_path):
 
 
 def test_eval_regression_resumes_from_its_maps_folder(robottasks9, tmp_path, capsys):
-    """A grid run in parts: the second run reuses the maps the first trained (same
-    scores, no training) and trains only what is new; other settings train again."""
+    """A grid run in parts: a later run reuses the maps the first trained (same
+    scores, no training) and trains only what is new (a variant, a seed); other
+    settings train again."""
     maps = tmp_path / "maps"
     common = ["eval", "regression", "--data", str(robottasks9), "--tasks", "pouring", "--seeds", "2",
               "--epochs", "2", "--maps", str(maps)]
@@ -63,11 +64,18 @@ def test_eval_regression_resumes_from_its_maps_folder(robottasks9, tmp_path, cap
     assert (maps / "pouring" / "scl" / "seed1" / "map.json").is_file()
     capsys.readouterr()
     assert main([*common, "--variants", "scl,noah", "--json", str(tmp_path / "b.json")]) == 0
-    assert "scl: 2 maps reused" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "scl: 2 of 2 maps reused" in err and "noah: " not in err
     a = json.loads((tmp_path / "a.json").read_text())["tasks"]["pouring"]
     b = json.loads((tmp_path / "b.json").read_text())["tasks"]["pouring"]
     assert b["scl"]["log10_mse_per_seed"] == a["scl"]["log10_mse_per_seed"]
     assert len(b["noah"]["log10_mse_per_seed"]) == 2
+    three = [*common[:7], "3", *common[8:]]
+    assert main([*three, "--variants", "scl", "--json", str(tmp_path / "c.json")]) == 0
+    assert "scl: 2 of 3 maps reused" in capsys.readouterr().err
+    c = json.loads((tmp_path / "c.json").read_text())["tasks"]["pouring"]["scl"]["log10_mse_per_seed"]
+    assert c[:2] == a["scl"]["log10_mse_per_seed"] and len(c) == 3
+    assert (maps / "pouring" / "scl" / "seed2" / "map.json").is_file()
     before = (maps / "pouring" / "scl" / "seed0" / "map.json").read_text()
     assert main([*common[:-4], "--epochs", "3", "--maps", str(maps), "--variants", "scl"]) == 0
     assert "reused" not in capsys.readouterr().err

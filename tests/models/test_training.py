@@ -38,7 +38,7 @@ def test_a_seed_is_deterministic_alone_and_in_an_ensemble(synthetic_splits):
     trio = train_ensemble("noah", [synthetic_splits] * 3, [1, 3, 5], cfg, progress=False)
     for name in a.params:
         np.testing.assert_array_equal(a.params[name], b.params[name])
-        np.testing.assert_allclose(trio[1].params[name], a.params[name], rtol=1e-4, atol=1e-5)
+        np.testing.assert_allclose(trio[1].params[name], a.params[name], rtol=1e-5, atol=1e-6)
     assert not np.allclose(trio[0].params["dec.H2"], trio[1].params["dec.H2"])
 
 
