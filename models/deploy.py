@@ -1,6 +1,8 @@
 """Saved maps: a folder with ``weights.safetensors`` and ``map.json``, and the
 NumPy deployment form that the live controller calls at 60 Hz.
 
+``load_member`` reads a map folder back as a trained member (the experiments' cache).
+
 ``map.json`` holds the variant, dimensions, data fingerprint and source, k and
 the demonstration's sample period, epochs, seed, validation and test MSE, the
 normalisation, the stick calibration and the package version.
@@ -17,11 +19,11 @@ import numpy as np
 from safetensors import SafetensorError
 from safetensors.numpy import load_file, save_file
 
-from models.data import Normalisation
+from models.data import Normalisation, TupleSplits
 from models.errors import InputError, MapFileError
 from models.layers import NUMPY_OPS
 from models.registry import make_variant
-from models.training import TrainedMember
+from models.training import TrainConfig, TrainedMember
 from models.variants.base import Variant
 
 FORMAT_VERSION = 1
@@ -167,6 +169,35 @@ def save_map(member: TrainedMember, out_dir: str | Path, extra: dict[str, Any] |
               str(out / WEIGHTS_FILE))
     (out / META_FILE).write_text(json.dumps(meta, indent=2))
     return out
+
+
+def _stored_settings(config: TrainConfig) -> dict:
+    return json.loads(json.dumps(config.to_json()))  # as map.json stores it (tuples become lists)
+
+
+def load_member(folder: str | Path, variant: str, splits: TupleSplits, seed: int,
+                config: TrainConfig) -> TrainedMember | None:
+    """The trained member saved in map folder ``folder`` if it is a ``variant`` map trained
+    on these tuples with these settings and seed; None if there is none, it differs or it
+    cannot be read (a cache then trains it again)."""
+    folder = Path(folder)
+    try:
+        meta = json.loads((folder / META_FILE).read_text())
+        training = dict(meta["training"])
+        same = (meta["variant"] == variant and meta["data"]["fingerprint"] == splits.fingerprint
+                and training.pop("seed") == seed)
+        seconds = float(training.pop("train_seconds", 0.0))
+        if not same or training != _stored_settings(config):
+            return None
+        params = load_file(str(folder / WEIGHTS_FILE))
+        scores = meta["scores"]
+        v = make_variant(variant, meta["state_dim"], meta["action_dim"], meta["velocity_dim"])
+        if set(params) != set(v.param_specs()):
+            return None
+        return TrainedMember(v, seed, params, splits, config, float(scores["validation_mse"]),
+                             float(scores["test_mse"]), seconds)
+    except (OSError, ValueError, KeyError, TypeError, SafetensorError):  # missing, unreadable or foreign
+        return None
 
 
 def load_map(path: str | Path, dtype: type = np.float32) -> DeployedMap:

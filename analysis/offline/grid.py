@@ -9,17 +9,12 @@ interruption, and the three experiments can share the maps of one training.
 
 from __future__ import annotations
 
-import json
 import sys
 from collections import defaultdict
 from pathlib import Path
 
-from safetensors import SafetensorError
-from safetensors.numpy import load_file
-
 from models.data import TupleSplits, list_tasks, load_demonstrations, prepare_tuples
-from models.deploy import META_FILE, WEIGHTS_FILE, save_map
-from models.registry import make_variant
+from models.deploy import load_member, save_map
 from models.training import TrainConfig, TrainedMember, train_ensemble
 
 Grid = dict[str, dict[str, list[TrainedMember]]]  # task -> variant -> one member per seed
@@ -39,33 +34,6 @@ def member_folder(cache: Path, task: str, variant: str, seed: int) -> Path:
     return cache / task / variant / f"seed{seed}"
 
 
-def _settings(config: TrainConfig) -> dict:
-    return json.loads(json.dumps(config.to_json()))  # as map.json stores it (tuples become lists)
-
-
-def load_cached(folder: Path, variant: str, splits: TupleSplits, seed: int,
-                config: TrainConfig) -> TrainedMember | None:
-    """The member saved in ``folder`` if it was trained on these tuples with these settings
-    and seed; None if there is none or it differs (it is then trained again)."""
-    try:
-        meta = json.loads((folder / META_FILE).read_text())
-        training = dict(meta["training"])
-        same = (meta["variant"] == variant and meta["data"]["fingerprint"] == splits.fingerprint
-                and training.pop("seed") == seed)
-        seconds = float(training.pop("train_seconds", 0.0))
-        if not same or training != _settings(config):
-            return None
-        params = load_file(str(folder / WEIGHTS_FILE))
-        scores = meta["scores"]
-        v = make_variant(variant, meta["state_dim"], meta["action_dim"], meta["velocity_dim"])
-        if set(params) != set(v.param_specs()):
-            return None
-        return TrainedMember(v, seed, params, splits, config, float(scores["validation_mse"]),
-                             float(scores["test_mse"]), seconds)
-    except (OSError, ValueError, KeyError, TypeError, SafetensorError):  # missing, unreadable or foreign: train again
-        return None
-
-
 def train_grid(splits: dict[str, TupleSplits], variants: list[str], seeds: list[int],
                config: TrainConfig, progress: bool = True, cache: str | Path | None = None) -> Grid:
     """One ensemble per variant and training-set size: tasks of equal size and all
@@ -81,7 +49,7 @@ def train_grid(splits: dict[str, TupleSplits], variants: list[str], seeds: list[
             pairs = [(t, s) for t in tasks for s in seeds]
             members: list[TrainedMember | None] = [None] * len(pairs)
             if cache_dir is not None:
-                members = [load_cached(member_folder(cache_dir, t, variant, s), variant, splits[t], s, config)
+                members = [load_member(member_folder(cache_dir, t, variant, s), variant, splits[t], s, config)
                            for t, s in pairs]
                 reused = sum(m is not None for m in members)
                 if reused and progress:

@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from models import InputError, MapFileError, UnknownVariantError, known_variants, load_map
-from models.deploy import META_FILE, WEIGHTS_FILE, deploy, save_map
+from models.deploy import META_FILE, WEIGHTS_FILE, deploy, load_member, save_map
+from models.training import TrainConfig
 
 
 @pytest.mark.parametrize("variant", known_variants())
@@ -116,3 +117,19 @@ def test_stick_calibration_maps_full_deflection_to_typical_latent(saved, synthet
     a = np.abs(m.encode(*synthetic_splits.train))
     share_inside = (a <= m.stick_scale).mean(0)
     np.testing.assert_allclose(share_inside, 0.95, atol=0.01)
+
+
+def test_a_saved_member_loads_back_only_for_its_own_data_settings_and_seed(quick_members, synthetic_splits,
+                                                                            tmp_path):
+    member = quick_members["ae_loss"]
+    folder = save_map(member, tmp_path / "m")
+    back = load_member(folder, "ae_loss", synthetic_splits, 0, member.config)
+    assert back is not None and back.validation_mse == pytest.approx(member.validation_mse)
+    for name, value in member.params.items():
+        np.testing.assert_array_equal(back.params[name], value)
+    assert load_member(folder, "ae_loss", synthetic_splits, 1, member.config) is None  # other seed
+    assert load_member(folder, "ae", synthetic_splits, 0, member.config) is None  # other variant
+    assert load_member(folder, "ae_loss", synthetic_splits, 0, TrainConfig(epochs=3)) is None
+    (folder / WEIGHTS_FILE).write_bytes(b"not safetensors")
+    assert load_member(folder, "ae_loss", synthetic_splits, 0, member.config) is None  # unreadable
+    assert load_member(tmp_path / "absent", "ae_loss", synthetic_splits, 0, member.config) is None
