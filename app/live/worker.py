@@ -205,11 +205,9 @@ class WorkerSessionRuntime(LiveSession):
                 return
             self._closed = True
             self.input.closed = True
-        try:
-            self._post(("close",), block_s=1.0)
-        except SessionClosedError:
-            pass
-        self._post(None, block_s=1.0)  # the writer's end
+        # through the writer, after any input it holds; None is the writer's end
+        self._enqueue(("close",), timeout_s=1.0)
+        self._enqueue(None, timeout_s=1.0)
         self._reader.join(timeout=10.0)  # the worker's last batch, then its end of the pipe closes
         self._process.join(timeout=5.0)
         if self._process.is_alive():
@@ -233,12 +231,12 @@ class WorkerSessionRuntime(LiveSession):
             return
         raise SessionClosedError("the live session's worker is not responding")
 
-    def _post(self, message: tuple | None, block_s: float = 0.0) -> bool:
+    def _post(self, message: tuple) -> bool:
         """Send at once when nothing is queued and the socket has room (the usual case: no
         thread hop, so input reaches the loop with the least delay), else queue it for the
-        writer thread; False if the queue is full (after ``block_s`` [s])."""
+        writer thread; False if the queue is full."""
         with self._send_lock:  # never held across a send that could block
-            if message is not None and self._queued == 0 and self._has_room():
+            if self._queued == 0 and self._has_room():
                 try:
                     self._conn.send(message)
                     return True
@@ -249,13 +247,15 @@ class WorkerSessionRuntime(LiveSession):
                 self._queued += 1
                 return True
             except queue.Full:
-                pass
-        if block_s <= 0:
-            return False
+                return False
+
+    def _enqueue(self, message: tuple | None, timeout_s: float) -> bool:
+        """Queue a message for the writer, waiting up to ``timeout_s`` [s] for room;
+        False if there was none (the writer is stuck on a worker that stopped reading)."""
         with self._send_lock:
             self._queued += 1  # before the put, so that the writer's decrement follows it
         try:
-            self._outgoing.put(message, timeout=block_s)
+            self._outgoing.put(message, timeout=timeout_s)
             return True
         except queue.Full:
             with self._send_lock:
@@ -319,7 +319,7 @@ class WorkerSessionRuntime(LiveSession):
         except Exception:  # noqa: BLE001 - a broken message: the worker is unusable
             log.exception("live session worker %s sent a broken message", self.name)
         self._dead = True
-        self._post(None)  # ends the writer (if it is stuck in a send, the dead socket ends it)
+        self._enqueue(None, timeout_s=0.0)  # ends the writer (stuck in a send, the dead socket ends it)
         if not self._closed:
             log.error("live session worker %s (pid %s) stopped unexpectedly (exit code %s)", self.name,
                       self.pid, self._process.exitcode)
