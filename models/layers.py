@@ -73,7 +73,10 @@ def linear(h: Array, w: Array, b: Array) -> Array:
     if w.ndim == 2:
         return h @ w.mT + b
     lead = h.shape[:-1]
-    return (h.reshape(w.shape[0], -1, h.shape[-1]) @ w.mT + b).reshape(*lead, w.shape[-2])
+    h3 = h.reshape(w.shape[0], -1, h.shape[-1])
+    if isinstance(h3, torch.Tensor):  # the bias inside the product: one pass over the output less
+        return torch.baddbmm(b, h3, w.mT).reshape(*lead, w.shape[-2])
+    return (h3 @ w.mT + b).reshape(*lead, w.shape[-2])
 
 
 def mlp(p: Mapping[str, Array], prefix: str, n_layers: int, h: Array, ops: SimpleNamespace,
