@@ -53,3 +53,36 @@ def plot_simteleop(results: dict, out: str | Path) -> Path:
     fig.savefig(out, dpi=120)
     plt.close(fig)
     return Path(out)
+
+
+def plot_regression(table: dict, out: str | Path) -> Path:
+    """Table I as a figure: per task, each variant's log10 test MSE per seed (small dots)
+    and its mean ± std (large marker, error bar); filled: the best or not significantly
+    worse (Tukey HSD), hollow: significantly worse. table: :func:`analysis.offline.regression.regression_table`."""
+    tasks = list(table)
+    variants = list(next(iter(table.values())))
+    step = 0.8 / len(variants)
+    fig, ax = plt.subplots(figsize=(max(6.0, 1.6 * len(tasks) + 2.0), 4.0))
+    for i, v in enumerate(variants):
+        color = f"C{i}"
+        for t, task in enumerate(tasks):
+            cell = table[task][v]
+            x = t - 0.4 + step * (i + 0.5)
+            worse = cell["significant_vs_best"] is True
+            ax.errorbar(x, cell["log10_mse_mean"], yerr=cell["log10_mse_std"], fmt="o", ms=7, capsize=3,
+                        color=color, mfc="white" if worse else color, mew=1.5,
+                        label=_label(v) if t == 0 else None)
+            seeds = cell["log10_mse_per_seed"]
+            ax.plot([x + step * 0.3] * len(seeds), seeds, ".", ms=3, color=color, alpha=0.7)
+    ax.set_xticks(range(len(tasks)), tasks, rotation=15)
+    for t in range(1, len(tasks)):
+        ax.axvline(t - 0.5, color="0.85", lw=0.8)
+    ax.set_ylabel("log10 test MSE (lower is better)")
+    ax.set_title("mean ± std over seeds, dots: seeds; hollow: significantly worse than the task's best "
+                 "(Tukey HSD, p < 0.05)", fontsize=8)
+    ax.grid(axis="y", alpha=0.3)
+    ax.legend(fontsize=8, ncol=len(variants), loc="lower center", bbox_to_anchor=(0.5, 1.07), frameon=False)
+    fig.tight_layout()
+    fig.savefig(out, dpi=120)
+    plt.close(fig)
+    return Path(out)

@@ -33,6 +33,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     r = esub.add_parser("regression", help="Table I: log10 test MSE per task and variant, Tukey HSD")
     _common(r, epochs=1000, seeds=5)
     r.add_argument("--markdown", metavar="PATH", help="write the Markdown table here too")
+    r.add_argument("--plot", metavar="PNG", help="plot the table here too (per seed and mean ± std)")
     r.set_defaults(run=run_regression)
 
     lin = esub.add_parser("linearity", help="Fig. 4: cosine of f and its linearisation against ||a||")
@@ -75,7 +76,13 @@ def run_regression(args: argparse.Namespace) -> int:
     print(md)
     if args.markdown:
         Path(args.markdown).write_text(md + "\n")
-    write_json(args.json, {"config": _config(args, splits), "tasks": table})
+    result = {"config": _config(args, splits), "tasks": table}
+    if args.plot:
+        from analysis.offline.figures import plot_regression
+
+        result["plot"] = str(plot_regression(table, args.plot))
+        print(f"plot: {result['plot']}")
+    write_json(args.json, result)
     return 0
 
 

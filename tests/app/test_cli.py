@@ -37,11 +37,12 @@ def test_train_then_audit(robottasks9, tmp_path):
 
 
 def test_eval_regression_json_and_markdown(robottasks9, tmp_path):
-    js, md = tmp_path / "reg.json", tmp_path / "table.md"
+    js, md, png = tmp_path / "reg.json", tmp_path / "table.md", tmp_path / "table.png"
     assert main(["eval", "regression", "--data", str(robottasks9), "--tasks", "pouring", "scoop",
                  "--variants", "scl,noah", "--seeds", "2", "--epochs", "2",
-                 "--json", str(js), "--markdown", str(md)]) == 0
+                 "--json", str(js), "--markdown", str(md), "--plot", str(png)]) == 0
     r = json.loads(js.read_text())
+    assert r["plot"] == str(png) and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
     assert r["config"]["seeds"] == 2 and r["config"]["tasks"] == ["pouring", "scoop"]
     for task in ("pouring", "scoop"):
         for v in ("scl", "noah"):
