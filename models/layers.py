@@ -69,12 +69,13 @@ def linear(h: Array, w: Array, b: Array) -> Array:
     """h @ w.T + b over the last axis.
 
     With a member axis (training), w is (M, out, in), b (M, 1, out) and h (M, ..., in);
-    without it (deployment), w is (out, in), b (1, out) and h (..., in)."""
+    without it (deployment), w is (out, in), b (1, out) and h (..., in). Batched torch
+    tensors add the bias inside the product (``baddbmm``: one pass over the output less)."""
     if w.ndim == 2:
         return h @ w.mT + b
     lead = h.shape[:-1]
     h3 = h.reshape(w.shape[0], -1, h.shape[-1])
-    if isinstance(h3, torch.Tensor):  # the bias inside the product: one pass over the output less
+    if isinstance(h3, torch.Tensor):
         return torch.baddbmm(b, h3, w.mT).reshape(*lead, w.shape[-2])
     return (h3 @ w.mT + b).reshape(*lead, w.shape[-2])
 

@@ -8,6 +8,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib.lines import Line2D  # noqa: E402
 
 from models.registry import make_variant  # noqa: E402
 
@@ -70,8 +71,7 @@ def plot_regression(table: dict, out: str | Path) -> Path:
             x = t - 0.4 + step * (i + 0.5)
             worse = cell["significant_vs_best"] is True
             ax.errorbar(x, cell["log10_mse_mean"], yerr=cell["log10_mse_std"], fmt="o", ms=7, capsize=3,
-                        color=color, mfc="white" if worse else color, mew=1.5,
-                        label=_label(v) if t == 0 else None)
+                        color=color, mfc="white" if worse else color, mew=1.5)
             seeds = cell["log10_mse_per_seed"]
             ax.plot([x + step * 0.3] * len(seeds), seeds, ".", ms=3, color=color, alpha=0.7)
     ax.set_xticks(range(len(tasks)), tasks, rotation=15)
@@ -81,7 +81,10 @@ def plot_regression(table: dict, out: str | Path) -> Path:
     ax.set_title("mean ± std over seeds, dots: seeds; hollow: significantly worse than the task's best "
                  "(Tukey HSD, p < 0.05)", fontsize=8)
     ax.grid(axis="y", alpha=0.3)
-    ax.legend(fontsize=8, ncol=len(variants), loc="lower center", bbox_to_anchor=(0.5, 1.07), frameon=False)
+    handles = [Line2D([], [], marker="o", ls="", ms=7, color=f"C{i}", label=_label(v))
+               for i, v in enumerate(variants)]
+    ax.legend(handles=handles, fontsize=8, ncol=len(variants), loc="lower center", bbox_to_anchor=(0.5, 1.07),
+              frameon=False)
     fig.tight_layout()
     fig.savefig(out, dpi=120)
     plt.close(fig)
