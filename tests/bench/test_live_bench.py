@@ -20,9 +20,9 @@ def test_the_sampler_sees_this_process_work_and_its_memory():
         x += 1
     blob = bytearray(64 * 2 ** 20)  # 64 MB more resident
     blob[::4096] = b"x" * len(blob[::4096])
-    time.sleep(0.5)
+    time.sleep(1.0)  # idle: the sampler runs freely (the busy loop above holds the GIL)
     samples = sampler.stop()
-    assert len(samples.times) >= 5
+    assert len(samples.times) >= 5  # about 10 at 0.2 s over 2 s
     assert max(samples.cpu_pct) > 50.0 and min(samples.cpu_pct) >= 0.0
     assert samples.rss[-1] - samples.rss[0] > 50 * 2 ** 20
     s = samples.summary()
