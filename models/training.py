@@ -21,6 +21,7 @@ from tqdm.auto import tqdm
 from models.data import TupleSplits
 from models.layers import TORCH_OPS, init_params
 from models.lipschitz import SpectralProjector
+from models.memory import retain_freed_memory
 from models.registry import make_variant
 from models.variants.base import Variant
 
@@ -128,6 +129,7 @@ def train_ensemble(variant_id: str, members: list[TupleSplits], seeds: list[int]
     """
     if len(members) != len(seeds) or not members:
         raise ValueError(f"need one seed per member, got {len(members)} members and {len(seeds)} seeds")
+    retain_freed_memory()  # reuse freed activations instead of page-faulting fresh ones each step
     first = members[0]
     variant = make_variant(variant_id, first.train[0].shape[1], config.action_dim, first.train[1].shape[1])
     specs = variant.param_specs()
@@ -144,16 +146,17 @@ def train_ensemble(variant_id: str, members: list[TupleSplits], seeds: list[int]
                disable=not progress, leave=False)
     for epoch in bar:
         perm = torch.stack([torch.randperm(n, generator=g) for g in shufflers])  # (M, N)
+        x_epoch, xdot_epoch = x[rows, perm], xdot[rows, perm]  # shuffled once: batches are views
         epoch_loss = 0.0
         for s in range(0, n, config.batch_size):
-            idx = perm[:, s:s + config.batch_size]
-            loss = loss_terms(variant, params, x[rows, idx], xdot[rows, idx], config.odd_weight).sum()
+            xb, xdb = x_epoch[:, s:s + config.batch_size], xdot_epoch[:, s:s + config.batch_size]
+            loss = loss_terms(variant, params, xb, xdb, config.odd_weight).sum()
             opt.zero_grad(set_to_none=True)
             loss.backward()
             opt.step()
             if projector is not None:
                 projector.project(params)
-            epoch_loss += float(loss.detach()) * idx.shape[1]
+            epoch_loss += float(loss.detach()) * xb.shape[1]
         mean_loss = epoch_loss / (n * m)
         bar.set_postfix(loss=f"{mean_loss:.4g}", refresh=False)
         if on_epoch is not None:
