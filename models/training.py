@@ -118,6 +118,25 @@ def reconstruction_mse(variant: Variant, p: dict[str, torch.Tensor], x: torch.Te
     return total / (x.shape[1] * x.shape[2])
 
 
+def _flat_leaves(init: dict[str, torch.Tensor]) -> tuple[dict[str, torch.Tensor], torch.Tensor]:
+    """The parameters as leaf views into one flat buffer, and their .grad as views into
+    the buffer's .grad, so that Adam updates all of them in one fused kernel and zeroing
+    every gradient is one fill. Backward adds into the existing grads in place.
+    (Per parameter, Adam and zeroing cost 0.4 ms of a 4.5 ms AE (Loss) step: call overhead.)
+    Returns (params by name, the flat buffer to optimise)."""
+    total = sum(t.numel() for t in init.values())
+    flat, grad = torch.empty(total), torch.zeros(total)
+    params, start = {}, 0
+    for name, t in init.items():
+        view = flat[start:start + t.numel()].view(t.shape)
+        view.copy_(t)
+        params[name] = view.requires_grad_()
+        view.grad = grad[start:start + t.numel()].view(t.shape)
+        start += t.numel()
+    flat.grad = grad
+    return params, flat
+
+
 def train_ensemble(variant_id: str, members: list[TupleSplits], seeds: list[int],
                    config: TrainConfig = TrainConfig(), progress: bool = True,
                    on_epoch: Callable[[int, float], None] | None = None) -> list[TrainedMember]:
@@ -133,8 +152,8 @@ def train_ensemble(variant_id: str, members: list[TupleSplits], seeds: list[int]
     first = members[0]
     variant = make_variant(variant_id, first.train[0].shape[1], config.action_dim, first.train[1].shape[1])
     specs = variant.param_specs()
-    params = {n: t.requires_grad_() for n, t in init_params(specs, seeds).items()}
-    opt = torch.optim.Adam(params.values(), lr=config.lr, fused=True)
+    params, flat = _flat_leaves(init_params(specs, seeds))
+    opt = torch.optim.Adam([flat], lr=config.lr, fused=True)
     projector = (SpectralProjector(specs, params, config.lipschitz_bound, config.power_iterations,
                                    seeds=seeds) if config.lipschitz_bound else None)
     x, xdot = _stack(members, "train")
@@ -151,7 +170,7 @@ def train_ensemble(variant_id: str, members: list[TupleSplits], seeds: list[int]
         for s in range(0, n, config.batch_size):
             xb, xdb = x_epoch[:, s:s + config.batch_size], xdot_epoch[:, s:s + config.batch_size]
             loss = loss_terms(variant, params, xb, xdb, config.odd_weight).sum()
-            opt.zero_grad(set_to_none=True)
+            flat.grad.zero_()  # not opt.zero_grad(), which would unlink the parameters' grads
             loss.backward()
             opt.step()
             if projector is not None:

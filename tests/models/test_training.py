@@ -81,3 +81,35 @@ def test_noah_loss_skips_the_mirrored_decode_without_changing_loss_or_gradients(
     torch.testing.assert_close(fast, full, rtol=1e-6, atol=1e-7)
     for a, b in zip(fast_grads, full_grads):
         torch.testing.assert_close(a, b, rtol=1e-5, atol=1e-6)
+
+
+def test_flat_parameters_collect_every_gradient_and_one_adam_step_updates_them_all():
+    """The trainer keeps parameters as views of one buffer (one fused Adam kernel):
+    backward must fill each parameter's part of the buffer's grad, and Adam's update
+    must reach every named parameter, as with per-parameter Adam."""
+    import torch
+
+    from models.layers import init_params
+    from models.registry import make_variant
+    from models.training import _flat_leaves, loss_terms
+
+    variant = make_variant("ae_loss", 7, 2, 7)
+    init = init_params(variant.param_specs(), [0, 1])
+    params, flat = _flat_leaves(init)
+    reference = {n: t.clone().requires_grad_() for n, t in init.items()}
+    g = torch.Generator().manual_seed(0)
+    x, xdot = torch.randn(2, 32, 7, generator=g), torch.randn(2, 32, 7, generator=g)
+    expected = torch.autograd.grad(loss_terms(variant, reference, x, xdot, 1.0).sum(), list(reference.values()))
+    for _ in range(2):  # zeroed between steps: the second backward does not add to the first
+        flat.grad.zero_()
+        loss_terms(variant, params, x, xdot, 1.0).sum().backward()
+    for (name, p), e in zip(params.items(), expected):
+        torch.testing.assert_close(p.grad, e, msg=name)
+    per_param = torch.optim.Adam(reference.values(), lr=1e-3)
+    for p, e in zip(reference.values(), expected):
+        p.grad = e
+    per_param.step()
+    torch.optim.Adam([flat], lr=1e-3, fused=True).step()
+    for name, p in params.items():
+        assert not torch.equal(p, init[name]), f"{name} was not updated"
+        torch.testing.assert_close(p, reference[name], rtol=0, atol=1e-6, msg=name)
