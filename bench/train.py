@@ -14,6 +14,7 @@ import numpy as np
 
 from bench.reference_training import train_plain
 from models.data import prepare_tuples
+from models.memory import retain_freed_memory, retains_freed_memory
 from models.synthetic import linear_map_demonstrations, study_sized_lengths
 from models.training import TrainConfig, train_ensemble
 
@@ -32,14 +33,23 @@ def run(epochs: int = 6, ensembles: tuple[int, ...] = (1, 5, 25), study_epochs: 
     n = splits.normalisation
     xn, xdn = (x - n.x_mean) / n.x_std, xdot / n.xdot_scale
     tuples = len(xn)
-    ref = train_plain(xn, xdn, epochs)["epoch_seconds"][1:]
-    ref_med = float(np.median(ref))
+    # The trainer keeps freed memory in the heap (models.memory), a process-wide setting:
+    # the reference runs first as a user's loop would, then again with the setting, to
+    # show how much of the gain that setting alone gives.
+    heap_set_before = retains_freed_memory()
+    ref_med = float(np.median(train_plain(xn, xdn, epochs)["epoch_seconds"][1:]))
+    retain_freed_memory()
+    ref_heap_med = float(np.median(train_plain(xn, xdn, epochs)["epoch_seconds"][1:]))
     result: dict = {
         "data": {"trajectories": 32, "tuples_total": 9270, "tuples_train": tuples},
-        "reference": {"variant": "ae", "epoch_s_median": ref_med, "sample_steps_per_s": tuples / ref_med},
+        "reference": {"variant": "ae", "epoch_s_median": ref_med, "sample_steps_per_s": tuples / ref_med,
+                      "heap_retained_freed_memory": heap_set_before,
+                      "epoch_s_median_heap_retaining_freed_memory": ref_heap_med},
         "trainer": {},
     }
-    print(f"reference plain loop (ae, 1 model): {ref_med:.3f} s/epoch, {tuples / ref_med:,.0f} sample-steps/s")
+    print(f"reference plain loop (ae, 1 model): {ref_med:.3f} s/epoch, {tuples / ref_med:,.0f} sample-steps/s"
+          f"{' (heap setting already on)' if heap_set_before else ''}; with the trainer's heap setting "
+          f"{ref_heap_med:.3f} s/epoch")
     for m in ensembles:
         med = float(np.median(_epoch_times("ae", splits, m, epochs)))
         rate = m * tuples / med
