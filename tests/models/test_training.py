@@ -113,3 +113,40 @@ def test_flat_parameters_collect_every_gradient_and_one_adam_step_updates_them_a
     for name, p in params.items():
         assert not torch.equal(p, init[name]), f"{name} was not updated"
         torch.testing.assert_close(p, reference[name], rtol=0, atol=1e-6, msg=name)
+
+
+@pytest.mark.parametrize("variant_id", ["ae", "ae_loss"])
+def test_the_hand_written_autoencoder_step_matches_autograd(variant_id):
+    """The AE variants train with a hand-written backward (models.autoencoder_step): its
+    loss and every gradient equal autograd's on loss_terms, for two members, an odd
+    weight other than 1, and a short last batch after a full one (reused buffers)."""
+    import torch
+
+    from models.autoencoder_step import AutoencoderStep
+    from models.layers import init_params
+    from models.registry import make_variant
+    from models.training import _flat_leaves, loss_terms
+
+    variant = make_variant(variant_id, 7, 2, 7)
+    init = init_params(variant.param_specs(), [0, 1])
+    params, _ = _flat_leaves(init)
+    reference = {n: t.clone().requires_grad_() for n, t in init.items()}
+    step = AutoencoderStep(variant, params, odd_weight=0.7)
+    g = torch.Generator().manual_seed(0)
+    for rows in (64, 23, 64):
+        x, xdot = torch.randn(2, rows, 7, generator=g), torch.randn(2, rows, 7, generator=g)
+        expected = loss_terms(variant, reference, x, xdot, 0.7)
+        grads = torch.autograd.grad(expected.sum(), list(reference.values()))
+        torch.testing.assert_close(step(x, xdot), expected.detach(), rtol=1e-6, atol=1e-6)
+        for (name, p), e in zip(params.items(), grads):
+            torch.testing.assert_close(p.grad, e, rtol=1e-5, atol=1e-6, msg=name)
+
+
+def test_the_hand_written_step_refuses_other_variants():
+    from models.autoencoder_step import AutoencoderStep
+    from models.layers import init_params
+    from models.registry import make_variant
+
+    variant = make_variant("noah", 7, 2, 7)
+    with pytest.raises(ValueError, match="covers AE and AE \\(Loss\\), not NOAH"):
+        AutoencoderStep(variant, init_params(variant.param_specs(), [0]), 1.0)
