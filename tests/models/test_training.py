@@ -31,15 +31,16 @@ def test_without_a_bound_matrices_grow_past_it(synthetic_splits):
     assert max(spectral_norms(member.variant.param_specs(), member.params).values()) > 0.8
 
 
-def test_a_seed_is_deterministic_alone_and_in_an_ensemble(synthetic_splits):
+@pytest.mark.parametrize("variant", ["noah", "ae_loss"])  # autograd, and the hand-written step
+def test_a_seed_is_deterministic_alone_and_in_an_ensemble(variant, synthetic_splits):
     cfg = TrainConfig(epochs=2)
-    a = train_ensemble("noah", [synthetic_splits], [3], cfg, progress=False)[0]
-    b = train_ensemble("noah", [synthetic_splits], [3], cfg, progress=False)[0]
-    trio = train_ensemble("noah", [synthetic_splits] * 3, [1, 3, 5], cfg, progress=False)
+    a = train_ensemble(variant, [synthetic_splits], [3], cfg, progress=False)[0]
+    b = train_ensemble(variant, [synthetic_splits], [3], cfg, progress=False)[0]
+    trio = train_ensemble(variant, [synthetic_splits] * 3, [1, 3, 5], cfg, progress=False)
     for name in a.params:
         np.testing.assert_array_equal(a.params[name], b.params[name])
         np.testing.assert_allclose(trio[1].params[name], a.params[name], rtol=1e-5, atol=1e-6)
-    assert not np.allclose(trio[0].params["dec.H2"], trio[1].params["dec.H2"])
+    assert not np.allclose(trio[0].params["enc.W1"], trio[1].params["enc.W1"])
 
 
 @pytest.mark.parametrize("variant", known_variants())
