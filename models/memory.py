@@ -6,7 +6,7 @@ and frees activations of about 0.8 MB (768 rows x 256 float32), so every step
 paid for several hundred page faults: the first write to each new page. With a
 higher threshold, and no trimming of the heap's top, freed blocks are reused.
 Measured on the study-sized ``ae_loss`` map: 136k page faults fell to 62k in
-8 epochs, and an epoch took 10 to 25% less time.
+8 epochs, and an epoch took 10 to 28% less time (three alternating runs).
 
 The setting is process-wide and only on glibc; it raises the resident memory
 to the peak of what was allocated (tens of MB for a study map).
@@ -36,9 +36,10 @@ def retain_freed_memory() -> bool:
     try:
         libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
         mallopt = libc.mallopt
-    except (OSError, AttributeError):  # not glibc (musl has no mallopt symbol to speak of)
+    except (OSError, AttributeError):  # no C library to load, or one without mallopt
         return False
     mallopt.argtypes, mallopt.restype = [ctypes.c_int, ctypes.c_int], ctypes.c_int
+    # glibc returns 1 on success; other C libraries' stubs return 0
     _applied = bool(mallopt(_M_MMAP_THRESHOLD, MMAP_THRESHOLD_BYTES)
                     and mallopt(_M_TRIM_THRESHOLD, TRIM_THRESHOLD_BYTES))
     return _applied
