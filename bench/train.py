@@ -14,7 +14,7 @@ import numpy as np
 
 from bench.reference_training import train_plain
 from models.data import prepare_tuples
-from models.memory import retain_freed_memory, retains_freed_memory
+from models.memory import freed_memory_retained, retains_freed_memory
 from models.synthetic import linear_map_demonstrations, study_sized_lengths
 from models.training import TrainConfig, train_ensemble
 
@@ -33,13 +33,13 @@ def run(epochs: int = 6, ensembles: tuple[int, ...] = (1, 5, 25), study_epochs: 
     n = splits.normalisation
     xn, xdn = (x - n.x_mean) / n.x_std, xdot / n.xdot_scale
     tuples = len(xn)
-    # The trainer keeps freed memory in the heap (models.memory), a process-wide setting:
-    # the reference runs first as a user's loop would, then again with the setting, to
-    # show how much of the gain that setting alone gives.
+    # The trainer keeps freed memory in the heap while it trains (models.memory): the
+    # reference runs first as a user's loop would, then again inside the same setting,
+    # to show how much of the gain that setting alone gives.
     heap_set_before = retains_freed_memory()
     ref_med = float(np.median(train_plain(xn, xdn, epochs)["epoch_seconds"][1:]))
-    retain_freed_memory()
-    ref_heap_med = float(np.median(train_plain(xn, xdn, epochs)["epoch_seconds"][1:]))
+    with freed_memory_retained():
+        ref_heap_med = float(np.median(train_plain(xn, xdn, epochs)["epoch_seconds"][1:]))
     result: dict = {
         "data": {"trajectories": 32, "tuples_total": 9270, "tuples_train": tuples},
         "reference": {"variant": "ae", "epoch_s_median": ref_med, "sample_steps_per_s": tuples / ref_med,

@@ -1,4 +1,4 @@
-"""Keep freed memory in the process heap, so training does not page-fault every step.
+"""Keep freed memory in the process heap while training, so a step does not page-fault.
 
 glibc serves allocations above its mmap threshold (128 KiB at first) with fresh
 pages from the kernel and returns them when freed. A training step allocates
@@ -8,8 +8,11 @@ higher threshold, and no trimming of the heap's top, freed blocks are reused.
 Measured on the study-sized ``ae_loss`` map: 136k page faults fell to 62k in
 8 epochs, and an epoch took 10 to 28% less time (three alternating runs).
 
-The setting is process-wide and only on glibc; it raises the resident memory
-to the peak of what was allocated (tens of MB for a study map).
+The setting is process-wide and only on glibc, so it holds only inside
+:func:`freed_memory_retained`: on leaving, glibc's thresholds go back to their
+starting values and the freed memory kept meanwhile goes back to the kernel. A
+process that trains and then goes on (a notebook, the test suite) does not keep
+the training's peak resident.
 """
 
 from __future__ import annotations
@@ -17,34 +20,64 @@ from __future__ import annotations
 import ctypes
 import ctypes.util
 import sys
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
 
 _M_TRIM_THRESHOLD = -1  # mallopt parameters of glibc's malloc.h
 _M_MMAP_THRESHOLD = -3
 MMAP_THRESHOLD_BYTES = 32 << 20  # glibc's largest allowed value on 64-bit systems
 TRIM_THRESHOLD_BYTES = 1 << 30
+GLIBC_DEFAULT_THRESHOLD_BYTES = 128 << 10  # both thresholds' starting value in glibc
 
-_applied = False
+_lock = threading.Lock()
+_depth = 0  # how many callers are inside freed_memory_retained (threads may train at once)
 
 
-def retain_freed_memory() -> bool:
-    """Raise glibc's mmap and trim thresholds once per process; True where it took effect."""
-    global _applied
-    if _applied:
-        return True
+def _libc() -> ctypes.CDLL | None:
     if not sys.platform.startswith("linux"):
-        return False
+        return None
     try:
         libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
-        mallopt = libc.mallopt
-    except (OSError, AttributeError):  # no C library to load, or one without mallopt
-        return False
-    mallopt.argtypes, mallopt.restype = [ctypes.c_int, ctypes.c_int], ctypes.c_int
+        libc.mallopt.argtypes, libc.mallopt.restype = [ctypes.c_int, ctypes.c_int], ctypes.c_int
+        libc.malloc_trim.argtypes, libc.malloc_trim.restype = [ctypes.c_size_t], ctypes.c_int
+    except (OSError, AttributeError):  # no C library to load, or one without glibc's malloc tuning
+        return None
+    return libc
+
+
+def _set_thresholds(libc: ctypes.CDLL, mmap_bytes: int, trim_bytes: int) -> bool:
     # glibc returns 1 on success; other C libraries' stubs return 0
-    _applied = bool(mallopt(_M_MMAP_THRESHOLD, MMAP_THRESHOLD_BYTES)
-                    and mallopt(_M_TRIM_THRESHOLD, TRIM_THRESHOLD_BYTES))
-    return _applied
+    return bool(libc.mallopt(_M_MMAP_THRESHOLD, mmap_bytes) and libc.mallopt(_M_TRIM_THRESHOLD, trim_bytes))
+
+
+@contextmanager
+def freed_memory_retained() -> Iterator[bool]:
+    """Within: glibc reuses freed blocks of up to 32 MiB instead of mapping fresh pages.
+
+    Yields whether the setting took effect (False off glibc). Nested and concurrent
+    uses are counted: the last one out restores glibc's starting thresholds (128 KiB)
+    and returns the heap's free pages to the kernel (``malloc_trim``).
+    """
+    global _depth
+    libc = _libc()
+    if libc is None:
+        yield False
+        return
+    with _lock:
+        applied = _set_thresholds(libc, MMAP_THRESHOLD_BYTES, TRIM_THRESHOLD_BYTES) if _depth == 0 else True
+        _depth += applied
+    try:
+        yield applied
+    finally:
+        if applied:
+            with _lock:
+                _depth -= 1
+                if _depth == 0:
+                    _set_thresholds(libc, GLIBC_DEFAULT_THRESHOLD_BYTES, GLIBC_DEFAULT_THRESHOLD_BYTES)
+                    libc.malloc_trim(0)
 
 
 def retains_freed_memory() -> bool:
-    """Whether :func:`retain_freed_memory` has taken effect in this process."""
-    return _applied
+    """Whether some caller is inside :func:`freed_memory_retained` in this process."""
+    return _depth > 0

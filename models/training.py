@@ -24,7 +24,7 @@ from models.autoencoder_step import AutoencoderStep
 from models.data import TupleSplits
 from models.layers import TORCH_OPS, init_params
 from models.lipschitz import SpectralProjector
-from models.memory import retain_freed_memory
+from models.memory import freed_memory_retained
 from models.registry import make_variant
 from models.variants.base import Variant
 
@@ -151,7 +151,12 @@ def train_ensemble(variant_id: str, members: list[TupleSplits], seeds: list[int]
     """
     if len(members) != len(seeds) or not members:
         raise ValueError(f"need one seed per member, got {len(members)} members and {len(seeds)} seeds")
-    retain_freed_memory()  # reuse freed activations instead of page-faulting fresh ones each step
+    with freed_memory_retained():  # reuse freed activations instead of page-faulting fresh ones each step
+        return _train_batched(variant_id, members, seeds, config, progress, on_epoch)
+
+
+def _train_batched(variant_id: str, members: list[TupleSplits], seeds: list[int], config: TrainConfig,
+                   progress: bool, on_epoch: Callable[[int, float], None] | None) -> list[TrainedMember]:
     first = members[0]
     variant = make_variant(variant_id, first.train[0].shape[1], config.action_dim, first.train[1].shape[1])
     specs = variant.param_specs()

@@ -4,6 +4,7 @@ server it starts (the figures are the machine's: only their presence and sanity 
 from __future__ import annotations
 
 import json
+import mmap
 import os
 import time
 
@@ -18,7 +19,9 @@ def test_the_sampler_sees_this_process_work_and_its_memory():
     x = 0
     while time.monotonic() < end:  # about one core busy
         x += 1
-    blob = bytearray(64 * 2 ** 20)  # 64 MB more resident
+    # 64 MB of fresh anonymous pages, touched: more resident whatever the heap kept
+    # from earlier tests (a bytearray could reuse freed heap pages already resident)
+    blob = mmap.mmap(-1, 64 * 2 ** 20)
     blob[::4096] = b"x" * len(blob[::4096])
     time.sleep(1.0)  # idle: the sampler runs freely (the busy loop above holds the GIL)
     samples = sampler.stop()
@@ -28,7 +31,7 @@ def test_the_sampler_sees_this_process_work_and_its_memory():
     s = samples.summary()
     assert s["rss_growth_pct"] > 0 and s["cpu_pct_max"] > 50
     assert cpu_seconds(os.getpid()) > 1.0 and rss_bytes(os.getpid()) > 2 ** 20
-    del blob
+    blob.close()
 
 
 @pytest.mark.slow
