@@ -1,35 +1,54 @@
-"""The process heap setting that keeps freed training activations for reuse, while training."""
+"""The process heap setting that keeps freed training activations for reuse, while training.
+
+glibc's heap depends on everything the process allocated before, so each check runs in
+a fresh Python process (the test suite's own heap is full of earlier tests' free blocks).
+"""
 
 from __future__ import annotations
 
-import ctypes
-import os
+import json
+import subprocess
+import sys
+import textwrap
 
-import torch
+_PROBE_PRELUDE = textwrap.dedent('''
+    import ctypes, json, os
+    import torch
+    from models.memory import freed_memory_retained, retains_freed_memory
 
-from models.memory import freed_memory_retained, retains_freed_memory
+    class MallInfo2(ctypes.Structure):
+        _fields_ = [(n, ctypes.c_size_t) for n in (
+            "arena", "ordblks", "smblks", "hblks", "hblkhd", "usmblks", "fsmblks", "uordblks", "fordblks",
+            "keepcost")]
+
+    def mmapped_bytes():
+        f = ctypes.CDLL("libc.so.6").mallinfo2
+        f.restype = MallInfo2
+        return f().hblkhd
+
+    def resident_bytes():
+        with open("/proc/self/statm") as f:
+            return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
+
+    def resident_after_200_mib_freed():
+        """Resident growth (bytes) after 25 tensors of 8 MiB (below the 32 MiB threshold)
+        are written and freed."""
+        start = resident_bytes()
+        blocks = [torch.ones(2 << 20) for _ in range(25)]
+        del blocks
+        return resident_bytes() - start
+''')
 
 
-class _MallInfo2(ctypes.Structure):
-    _fields_ = [(name, ctypes.c_size_t) for name in (
-        "arena", "ordblks", "smblks", "hblks", "hblkhd", "usmblks", "fsmblks", "uordblks", "fordblks", "keepcost")]
+def _probe(body: str) -> dict:
+    """Run body after the prelude in a fresh interpreter; it prints one JSON object."""
+    done = subprocess.run([sys.executable, "-c", _PROBE_PRELUDE + textwrap.dedent(body)],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    return json.loads(done.stdout.strip().splitlines()[-1])
 
 
-def _mmapped_bytes() -> int:
-    mallinfo2 = ctypes.CDLL("libc.so.6").mallinfo2
-    mallinfo2.restype = _MallInfo2
-    return mallinfo2().hblkhd
-
-
-def _resident_bytes() -> int:
-    with open("/proc/self/statm") as f:
-        return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
-
-
-def _allocate_and_free_200_mib() -> None:
-    """25 tensors of 8 MiB, each below the 32 MiB threshold, written and then freed."""
-    blocks = [torch.ones(2 << 20) for _ in range(25)]
-    del blocks
+MIB = 1 << 20
 
 
 def test_training_sized_tensors_come_from_the_heap_only_while_the_setting_holds():
@@ -37,32 +56,39 @@ def test_training_sized_tensors_come_from_the_heap_only_while_the_setting_holds(
     blocks are kept for reuse, instead of fresh mmap pages that fault in on first
     write. On leaving it, the memory kept goes back to the kernel, and freed memory
     no longer stays."""
-    assert not retains_freed_memory()
-    with freed_memory_retained() as applied:
-        assert applied and retains_freed_memory()
-        before = _mmapped_bytes()
-        alive = [torch.ones(n) for n in (200_000, 1 << 20, 5 << 20)]  # 0.8, 4 and 20 MiB
-        assert _mmapped_bytes() == before, "a tensor below 32 MiB was mapped afresh"
-        del alive
-        start = _resident_bytes()
-        _allocate_and_free_200_mib()
-        kept = _resident_bytes() - start
-        assert kept > 150 << 20, f"only {kept >> 20} MiB of the 200 freed stayed resident for reuse"
-    assert not retains_freed_memory()
-    returned = start + kept - _resident_bytes()
-    assert returned > 150 << 20, f"only {returned >> 20} MiB went back to the kernel after training"
-    start = _resident_bytes()
-    _allocate_and_free_200_mib()  # glibc's own thresholds again: nothing freed stays resident
-    assert _resident_bytes() - start < 50 << 20, "glibc's starting thresholds were not restored"
+    r = _probe('''
+        out = {"before": retains_freed_memory()}
+        with freed_memory_retained() as applied:
+            out["applied"], out["inside"] = applied, retains_freed_memory()
+            mapped = mmapped_bytes()
+            alive = [torch.ones(n) for n in (200_000, 1 << 20, 5 << 20)]  # 0.8, 4 and 20 MiB
+            out["mapped_afresh"] = mmapped_bytes() - mapped
+            del alive
+            out["kept"] = resident_after_200_mib_freed()
+            end_inside = resident_bytes()
+        out["after"] = retains_freed_memory()
+        out["returned"] = end_inside - resident_bytes()
+        out["kept_after"] = resident_after_200_mib_freed()
+        print(json.dumps(out))
+    ''')
+    assert not r["before"] and r["applied"] and r["inside"] and not r["after"]
+    assert r["mapped_afresh"] == 0, "a tensor below 32 MiB was mapped afresh"
+    assert r["kept"] > 150 * MIB, f"only {r['kept'] // MIB} MiB of the 200 freed stayed resident for reuse"
+    assert r["returned"] > 150 * MIB, f"only {r['returned'] // MIB} MiB went back to the kernel after training"
+    assert r["kept_after"] < 50 * MIB, "glibc's starting thresholds were not restored"
 
 
 def test_nested_uses_keep_the_setting_until_the_outermost_ends():
-    with freed_memory_retained():
-        with freed_memory_retained() as inner:
-            assert inner
-            start = _resident_bytes()
-            _allocate_and_free_200_mib()
-        assert retains_freed_memory()
-        assert _resident_bytes() - start > 150 << 20, "the inner exit returned the memory kept"
-    assert not retains_freed_memory()
-    assert _resident_bytes() - start < 50 << 20, "the outer exit kept the memory"
+    r = _probe('''
+        with freed_memory_retained():
+            with freed_memory_retained() as inner:
+                kept = resident_after_200_mib_freed()
+            out = {"inner": inner, "between": retains_freed_memory(), "kept": kept}
+            end_inside = resident_bytes()
+        out["after"] = retains_freed_memory()
+        out["returned"] = end_inside - resident_bytes()
+        print(json.dumps(out))
+    ''')
+    assert r["inner"] and r["between"] and not r["after"]
+    assert r["kept"] > 150 * MIB
+    assert r["returned"] > 150 * MIB, "the outer exit kept the memory"
