@@ -37,6 +37,17 @@ _PROBE_PRELUDE = textwrap.dedent('''
         blocks = [torch.ones(2 << 20) for _ in range(25)]
         del blocks
         return resident_bytes() - start
+
+    def mapped_afresh_beyond_the_heap():
+        """Bytes mapped afresh while 1 MiB tensors are alive: 100 MiB more than the
+        heap's free blocks hold, so some must come from past them."""
+        f = ctypes.CDLL("libc.so.6").mallinfo2
+        f.restype = MallInfo2
+        free, mapped = f().fordblks, mmapped_bytes()
+        alive = [torch.ones(1 << 18) for _ in range(free // (1 << 20) + 100)]
+        grown = mmapped_bytes() - mapped
+        del alive
+        return grown
 ''')
 
 
@@ -54,8 +65,8 @@ MIB = 1 << 20
 def test_training_sized_tensors_come_from_the_heap_only_while_the_setting_holds():
     """Inside the setting, tensors below 32 MiB are carved from the heap, whose freed
     blocks are kept for reuse, instead of fresh mmap pages that fault in on first
-    write. On leaving it, the memory kept goes back to the kernel, and freed memory
-    no longer stays."""
+    write. On leaving it, the memory kept goes back to the kernel and glibc's own
+    thresholds hold again."""
     r = _probe('''
         out = {"before": retains_freed_memory()}
         with freed_memory_retained() as applied:
@@ -68,14 +79,16 @@ def test_training_sized_tensors_come_from_the_heap_only_while_the_setting_holds(
             end_inside = resident_bytes()
         out["after"] = retains_freed_memory()
         out["returned"] = end_inside - resident_bytes()
-        out["kept_after"] = resident_after_200_mib_freed()
+        out["mapped_beyond_the_heap"] = mapped_afresh_beyond_the_heap()
         print(json.dumps(out))
     ''')
     assert not r["before"] and r["applied"] and r["inside"] and not r["after"]
     assert r["mapped_afresh"] == 0, "a tensor below 32 MiB was mapped afresh"
     assert r["kept"] > 150 * MIB, f"only {r['kept'] // MIB} MiB of the 200 freed stayed resident for reuse"
     assert r["returned"] > 150 * MIB, f"only {r['returned'] // MIB} MiB went back to the kernel after training"
-    assert r["kept_after"] < 50 * MIB, "glibc's starting thresholds were not restored"
+    # glibc's starting threshold (128 KiB) again: past the heap's free blocks, 1 MiB
+    # tensors are mapped afresh (under the setting the heap would grow instead)
+    assert r["mapped_beyond_the_heap"] > 50 * MIB, "glibc's starting thresholds were not restored"
 
 
 def test_nested_uses_keep_the_setting_until_the_outermost_ends():
