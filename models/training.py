@@ -157,6 +157,7 @@ def train_ensemble(variant_id: str, members: list[TupleSplits], seeds: list[int]
 
 def _train_batched(variant_id: str, members: list[TupleSplits], seeds: list[int], config: TrainConfig,
                    progress: bool, on_epoch: Callable[[int, float], None] | None) -> list[TrainedMember]:
+    """The training loop of :func:`train_ensemble`, its arguments checked."""
     first = members[0]
     variant = make_variant(variant_id, first.train[0].shape[1], config.action_dim, first.train[1].shape[1])
     specs = variant.param_specs()
