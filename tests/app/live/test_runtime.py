@@ -243,9 +243,12 @@ def test_ping_round_trips_show_as_latency(rt, channel):
 
 
 def test_the_loop_holds_its_rate(rt):
+    wait_until(lambda: rt.stats()["ticks"] > 120, 10, "two seconds of the loop")  # also when run alone
     stats = rt.stats()
-    assert stats["ticks"] > 100 and stats["period_ms"] == pytest.approx(1000 / 60)
-    assert 50 < stats["rate_hz"] < 62  # 60 Hz, less what a shared machine steals
+    assert stats["period_ms"] == pytest.approx(1000 / 60)
+    # 60 Hz over the fixture's few seconds, less what a shared machine steals: one VM stall
+    # of a few hundred ms moves it below 50 (the worker's test saw 48 Hz in CI)
+    assert 45 < stats["rate_hz"] < 62
     assert stats["tick_p50_ms"] < stats["period_ms"] and stats["loop_errors"] == {}
 
 
