@@ -1,4 +1,4 @@
-"""``teleop-study bench {train,deploy,sim,live}``: benchmarks with their references, side by side."""
+"""``teleop-study bench {train,deploy,sim,live,client}``: benchmarks with their references, side by side."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ from app.cli.common import add_json_option, write_json
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("bench", help="benchmarks (training speed, deployment latency, live loop)")
+    p = sub.add_parser("bench", help="benchmarks (training speed, deployment latency, live loop, browser client)")
     bsub = p.add_subparsers(dest="bench", required=True, metavar="BENCH")
     t = bsub.add_parser("train", help="batched trainer vs the plain PyTorch loop; 500-epoch study maps")
     t.add_argument("--epochs", type=int, default=6, help="epochs per speed measurement (default 6)")
@@ -34,6 +34,22 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                       help="runs of 1, 2, 4, 6, 8, ... sessions: the largest number that meets the targets")
     add_json_option(live)
     live.set_defaults(run=run_live)
+    c = bsub.add_parser("client", help="the participant's page in chromium (software WebGL, the view rendering): "
+                                       "start to first frame, stale-input share, render and send rates, "
+                                       "with and without CPU throttling")
+    c.add_argument("--seconds", type=float, default=30.0,
+                   help="length of the trial with the moving stick (the second one; default 30)")
+    c.add_argument("--first-trial", type=float, default=20.0,
+                   help="length of the first trial (default 20: long enough for a throttled first load)")
+    c.add_argument("--throttle", type=float, nargs="+", default=[1.0, 4.0], metavar="RATE",
+                   help="CPU throttling rates to run, 1 = none (default: 1 4)")
+    c.add_argument("--repeats", type=int, default=1, help="runs per rate and tree; the table shows medians")
+    c.add_argument("--at", metavar="REF", help="measure this commit (in a temporary git worktree) instead of "
+                                               "the checkout as it is (default: the checkout, changes included)")
+    c.add_argument("--reference", metavar="REF",
+                   help="also measure this commit, side by side, with ratios (default: none)")
+    add_json_option(c)
+    c.set_defaults(run=run_client)
 
 
 def run_train(args: argparse.Namespace) -> int:
@@ -65,5 +81,18 @@ def run_live(args: argparse.Namespace) -> int:
         return 2
     result = run(args.sessions, args.seconds, url=args.url, pid=args.pid, find_max=args.find_max,
                  warmup_s=args.warmup)
+    write_json(args.json, result)
+    return 0
+
+
+def run_client(args: argparse.Namespace) -> int:
+    from bench.client import run
+
+    if args.seconds <= 0 or args.first_trial <= 0 or args.repeats < 1 or min(args.throttle) < 1:
+        print("teleop-study bench client: --seconds and --first-trial must be positive, --repeats at least 1 "
+              "and every --throttle rate at least 1")
+        return 2
+    result = run(args.seconds, first_trial_s=args.first_trial, throttles=tuple(args.throttle),
+                 repeats=args.repeats, at=args.at, reference=args.reference)
     write_json(args.json, result)
     return 0

@@ -1,0 +1,248 @@
+"""One participant's page in chromium, measured from inside: the browser side of ``bench client``.
+
+An init script (:data:`PAGE_PROBE`, run by Playwright in every frame of the page, the
+3-D view's iframe included) counts WebGL draw calls and buckets them per animation
+frame (it wraps ``requestAnimationFrame``), so every rendered frame is recorded as
+(window, start, end [ms since the epoch, ``Date.now()``], draw calls) in the top
+window, where it survives an iframe that the page throws away. The same script
+records the time of each click on ``#start-trial`` and replaces
+``navigator.getGamepads`` with a virtual pad whose stick goes round a slow circle,
+computed from ``performance.now()`` when the page reads it (no page timer moves
+it); like a real browser, it reports the pad only after a button press.
+
+Nothing here knows how the page builds its view or sends its input: a frame "shows
+the scene" when it has at least :data:`SCENE_SHARE` of the draw calls of the steady,
+fully loaded view (calibrated per run), and the input send rate counts the
+``{"type": "input"}`` messages on the page's WebSockets.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import httpx
+import numpy as np
+
+SCENE_SHARE = 0.8  # a frame with this share of the steady view's draw calls shows the scene
+CALIBRATION_S = 5.0  # the steady view: the last seconds of the long trial
+STICK_PERIOD_S, STICK_RADIUS = 8.0, 0.8  # the virtual stick: a slow circle, well outside any deadzone
+
+PAGE_PROBE = """
+(() => {
+  const now = () => Date.now();
+  const top = (() => { try { return window.top.__teleopBench ? window.top : null; } catch (e) { return null; } })();
+  let sink = top ? top.__teleopBench : null;
+  if (window === window.top) {
+    sink = window.__teleopBench = { frames: [], starts: [], windows: 0 };
+    document.addEventListener("click", (e) => {
+      const t = e.target;
+      if (t && t.closest && t.closest("#start-trial")) sink.starts.push(now());
+    }, true);
+  }
+  const win = sink ? sink.windows++ : -1;
+  // draw calls per animation frame: [window, start, end, draws], flat, in the top window
+  let cur = { ts: null, start: 0, end: 0, draws: 0 };
+  const flush = () => { if (cur.draws > 0 && sink) sink.frames.push(win, cur.start, cur.end, cur.draws); };
+  const raf = window.requestAnimationFrame.bind(window);
+  window.requestAnimationFrame = function (cb) {
+    return raf((ts) => {
+      if (ts !== cur.ts) { flush(); cur = { ts, start: now(), end: 0, draws: 0 }; }
+      return cb(ts);
+    });
+  };
+  const onDraw = () => { cur.draws += 1; cur.end = now(); if (!cur.start) cur.start = cur.end; };
+  for (const C of [window.WebGLRenderingContext, window.WebGL2RenderingContext]) {
+    if (!C) continue;
+    for (const name of ["drawArrays", "drawElements", "drawArraysInstanced", "drawElementsInstanced",
+                        "drawRangeElements"]) {
+      const f = C.prototype[name];
+      if (typeof f !== "function") continue;
+      C.prototype[name] = function (...args) { onDraw(); return f.apply(this, args); };
+    }
+  }
+  // the virtual gamepad: the stick on a circle, read from the clock; button 0 held by press(ms)
+  const pad = { connected: false, until: 0 };
+  window.__teleopBenchPad = { press(ms) { pad.connected = true; pad.until = performance.now() + ms; } };
+  const read = () => {
+    const t = performance.now();
+    const a = 2 * Math.PI * t / (PERIOD_S * 1000);
+    const buttons = [];
+    for (let i = 0; i < 17; i++) {
+      const p = i === 0 && t < pad.until;
+      buttons.push({ pressed: p, touched: p, value: p ? 1 : 0 });
+    }
+    return { id: "Virtual gamepad (STANDARD GAMEPAD)", index: 0, connected: true, mapping: "standard",
+             timestamp: t, axes: [RADIUS * Math.cos(a), RADIUS * Math.sin(a), 0, 0], buttons };
+  };
+  Object.defineProperty(Navigator.prototype, "getGamepads", {
+    configurable: true, value: () => [pad.connected ? read() : null, null, null, null],
+  });
+})();
+""".replace("PERIOD_S", repr(STICK_PERIOD_S)).replace("RADIUS", repr(STICK_RADIUS))
+
+WEBGL_RENDERER = """() => {
+  const gl = document.createElement("canvas").getContext("webgl2");
+  if (!gl) return null;
+  const e = gl.getExtension("WEBGL_debug_renderer_info");
+  return gl.getParameter(e ? e.UNMASKED_RENDERER_WEBGL : gl.RENDERER);
+}"""
+
+
+@dataclass
+class Trial:
+    """One trial as the page lived it; times in ms since the epoch."""
+
+    step_id: str
+    click_ms: float
+    end_ms: float = 0.0
+    frames: list[tuple[int, float, float, int]] = field(default_factory=list)  # (window, start, end, draws)
+    inputs: int = 0  # input messages sent between the click and the end
+
+
+class InputCounter:
+    """``{"type": "input"}`` messages the page sends on any of its WebSockets (Python-side
+    arrival times, s since the epoch)."""
+
+    def __init__(self, page) -> None:
+        self.times: list[float] = []
+        page.on("websocket", self._socket)
+
+    def _socket(self, ws) -> None:
+        ws.on("framesent", self._sent)
+
+    def _sent(self, payload: Any) -> None:
+        if isinstance(payload, str) and '"input"' in payload:
+            try:
+                if json.loads(payload).get("type") == "input":
+                    self.times.append(time.time())
+            except (ValueError, AttributeError):
+                pass
+
+    def between(self, start_ms: float, end_ms: float) -> int:
+        return sum(1 for t in self.times if start_ms <= t * 1e3 <= end_ms)
+
+
+def press_pad(page, ms: float = 400.0) -> None:
+    """Hold the virtual pad's button 0 for ``ms`` and wait until it is released (the browser
+    then reports the pad)."""
+    page.evaluate(f"window.__teleopBenchPad.press({ms})")
+    page.wait_for_timeout(ms + 300)
+
+
+def reach_start(page, timeout_s: float = 120.0) -> None:
+    """From wherever the participant's page is to an enabled Start button of the next trial:
+    consent, the controller check (the pad's button pressed first), and any other step a
+    page may add that a button with "continue" or "begin" in its name passes."""
+    deadline = time.monotonic() + timeout_s
+    pressed_at = 0.0
+    go_on = re.compile(r"continue|begin|next|ready", re.IGNORECASE)
+    while time.monotonic() < deadline:
+        start = page.locator("#start-trial")
+        if start.count() and start.first.is_visible() and start.first.is_enabled():
+            return
+        consent = page.locator("#consent-box")
+        if consent.count() and consent.first.is_visible():
+            consent.first.check()
+            page.get_by_role("button", name=re.compile(r"agree", re.IGNORECASE)).first.click()
+            page.wait_for_timeout(300)
+            continue
+        if time.monotonic() - pressed_at > 3.0:  # a check or prompt may wait for a press
+            press_pad(page)
+            pressed_at = time.monotonic()
+        button = page.get_by_role("button", name=go_on)
+        if button.count() and button.first.is_visible() and button.first.is_enabled():
+            button.first.click()
+        page.wait_for_timeout(300)
+    raise TimeoutError(f"no Start button within {timeout_s:g} s; the page says: "
+                       f"{page.locator('main').inner_text()[:300]!r}")
+
+
+def run_trial(page, http: httpx.Client, token: str, inputs: InputCounter, timeout_s: float) -> Trial:
+    """Press Start and wait until the server says the trial is over (the page's events are
+    handled while waiting)."""
+    state = http.get(f"/api/p/{token}/state").json()
+    step_id = state["step"]["id"]
+    starts = page.evaluate("window.__teleopBench.starts.length")
+    n_frames = page.evaluate("window.__teleopBench.frames.length")
+    page.click("#start-trial")
+    deadline, seen_running = time.monotonic() + timeout_s, False
+    while True:
+        page.wait_for_timeout(200)
+        s = http.get(f"/api/p/{token}/state").json()
+        if s.get("running"):
+            seen_running = True
+        elif seen_running or (s.get("step") or {}).get("id") != step_id:
+            break
+        if time.monotonic() > deadline:
+            raise TimeoutError(f"trial {step_id} did not end within {timeout_s:g} s (running: {seen_running}); "
+                               f"the page says: {page.locator('main').inner_text()[:400]!r}")
+    end_ms = time.time() * 1e3
+    click_ms = page.evaluate(f"window.__teleopBench.starts[{starts}]")
+    flat = page.evaluate(f"window.__teleopBench.frames.slice({n_frames})")
+    frames = [(int(flat[i]), float(flat[i + 1]), float(flat[i + 2]), int(flat[i + 3]))
+              for i in range(0, len(flat) - 3, 4)]
+    trial = Trial(step_id=step_id, click_ms=float(click_ms), end_ms=end_ms,
+                  frames=[f for f in frames if f[2] >= click_ms and f[2] <= end_ms])
+    trial.inputs = inputs.between(trial.click_ms, end_ms)
+    return trial
+
+
+def steady_draws(trial: Trial) -> float | None:
+    """The fully loaded view's draw calls per frame: the median of the trial's last seconds."""
+    tail = [f[3] for f in trial.frames if f[2] >= trial.end_ms - CALIBRATION_S * 1e3]
+    return float(np.median(tail)) if tail else None
+
+
+def trial_figures(trial: Trial, threshold: float | None) -> dict[str, Any]:
+    """Start to the first frame with ``threshold`` draw calls or more, render and send rates."""
+    shown = next((f for f in trial.frames if threshold is not None and f[3] >= threshold), None)
+    seconds = max(trial.end_ms - trial.click_ms, 1e-9) / 1e3
+    out: dict[str, Any] = {
+        "step_id": trial.step_id, "seconds": round(seconds, 3),
+        "first_frame_s": None if shown is None else round((shown[2] - trial.click_ms) / 1e3, 3),
+        "first_frame_at_ms": None if shown is None else shown[2],
+        "frames": len(trial.frames), "inputs": trial.inputs,
+        "send_rate_hz": round(trial.inputs / seconds, 2),
+        "render_fps_trial": round(len(trial.frames) / seconds, 2),
+        # the first frames after Start: (s after the click, draw calls), to see how the view came up
+        "first_frames": [(round((f[2] - trial.click_ms) / 1e3, 3), f[3]) for f in trial.frames[:12]],
+    }
+    if shown is not None:
+        after = [f for f in trial.frames if f[2] >= shown[2]]
+        span = (trial.end_ms - shown[2]) / 1e3
+        out["render_fps"] = round((len(after) - 1) / span, 2) if span > 1.0 and len(after) > 1 else None
+    else:
+        out["render_fps"] = None
+    return out
+
+
+def measure_participant(browser, url: str, link: str, token: str, *, throttle: float, trial_s: tuple[float, float],
+                        timeout_s: float = 180.0) -> dict[str, Any]:
+    """A fresh context on the participant's ``link``: through to the first trial, both trials
+    with the view rendering and the stick moving, at CPU throttling ``throttle`` (1: none).
+    Returns the per-trial figures (the samples are judged later, from the export)."""
+    context = browser.new_context(viewport={"width": 1280, "height": 900})
+    context.add_init_script(PAGE_PROBE)
+    context.set_default_timeout(60_000)
+    try:
+        page = context.new_page()
+        if throttle != 1:
+            cdp = context.new_cdp_session(page)
+            cdp.send("Emulation.setCPUThrottlingRate", {"rate": throttle})
+        inputs = InputCounter(page)
+        page.goto(link)
+        trials = []
+        with httpx.Client(base_url=url, timeout=30.0) as http:
+            for seconds in trial_s:
+                reach_start(page, timeout_s)
+                trials.append(run_trial(page, http, token, inputs, seconds + timeout_s))
+        steady = steady_draws(trials[-1]) or steady_draws(trials[0])
+        threshold = None if steady is None else SCENE_SHARE * steady
+        return {"throttle": throttle, "steady_draws": steady, "scene_threshold_draws": threshold,
+                "trials": [trial_figures(t, threshold) for t in trials]}
+    finally:
+        context.close()
