@@ -56,7 +56,8 @@ PARTICIPANTS: tuple[Column, ...] = (
 TRIALS: tuple[Column, ...] = (
     _PID, _COND, _POS, _TRIAL,
     _c("trial_kind", "string", "", "training or test"),
-    _c("duration_s", "number", "s", "how long the trial ran"),
+    _c("duration_s", "number", "s", "how long the trial's clock ran: its active time, pauses "
+                                    "and the wait for the participant's page left out"),
     _c("resets", "integer", "count", "times the participant reset the robot to its start pose"),
     _c("grab", "boolean", "", "the cup was grabbed"),
     _c("pour", "boolean", "", "the contents were poured into the container"),
@@ -76,6 +77,11 @@ TRIALS: tuple[Column, ...] = (
     _c("outcome_overridden", "boolean", "", "an experimenter corrected the outcome"),
     _c("override_note", "string", "", "the experimenter's reason for the correction (free text)"),
     _c("started_at", "datetime", "UTC", "when the trial started"),
+    _c("paused_s", "number", "s", "time the trial's clock was held after it started: the "
+                                  "experimenter's pauses and the participant's page away (hidden, "
+                                  "reloading, no view or controller); empty: not measured"),
+    _c("waited_s", "number", "s", "time the trial waited for the participant's page (the 3-D view "
+                                  "shown and a controller working) before its clock started"),
 )
 
 QUESTIONNAIRE: tuple[Column, ...] = (
@@ -92,7 +98,10 @@ EVENTS: tuple[Column, ...] = (
     _PID,
     _c("time", "datetime", "UTC", "when it happened"),
     _c("kind", "string", "", "what happened (session, reset, trial_interrupted, outcome_override, "
-                             "withdrawn, ...)"),
+                             "withdrawn, clock_start (the trial's clock started: payload waited_s), "
+                             "pause and resume (payload reason: experimenter or page; t, the trial "
+                             "time; paused_s so far), page_warning (payload kind render_fps or "
+                             "stale_input, value, limit), ...)"),
     _c("condition", "string", "", "condition of the event's trial (empty: not about a trial)"),
     _c("position", "integer", "", "position of that condition"),
     _c("trial_index", "integer", "", "trial number of the event's trial"),

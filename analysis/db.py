@@ -36,7 +36,8 @@ TRIALS = table(
     "trials", column("id", Integer), column("condition_run_id", Integer),
     column("step_id", String), column("trial_index", Integer), column("kind", String),
     column("attempt", Integer), column("started_at", DateTime(timezone=True)),
-    column("duration_s", Float), column("status", String), column("resets", Integer),
+    column("duration_s", Float), column("paused_s", Float), column("waited_s", Float),
+    column("status", String), column("resets", Integer),
     column("gripper_toggles", Integer), column("grab_s", Float), column("pour_s", Float),
     column("dispose_s", Float), column("outcome", String), column("override_outcome", String),
     column("override_note", String))

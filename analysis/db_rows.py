@@ -79,6 +79,7 @@ def trial_rows(connection: Connection, scope: StudyScope) -> Iterator[Row]:
         yield {"participant_id": r["code"], "condition": r["condition_id"],
                "position": r["position"], "trial_index": r["trial_index"],
                "trial_kind": r["kind"], "duration_s": r["duration_s"], "resets": r["resets"],
+               "paused_s": r["paused_s"], "waited_s": r["waited_s"],
                "grab": r["grab_s"] is not None, "pour": r["pour_s"] is not None,
                "dispose": r["dispose_s"] is not None, "outcome": final, "status": r["status"],
                "attempt": r["attempt"], "step_id": r["step_id"],

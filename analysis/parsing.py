@@ -53,7 +53,8 @@ UNIQUE: dict[str, tuple[str, ...]] = {
     "trials": ("participant_id", "condition", "trial_index", "attempt"),
     "questionnaire": ("participant_id", "condition", "instrument", "item"),
 }
-_NON_NEGATIVE = {"position", "trial_index", "resets", "attempt", "duration_s", "gripper_toggles",
+_NON_NEGATIVE = {"position", "trial_index", "resets", "attempt", "duration_s", "paused_s", "waited_s",
+                 "gripper_toggles",
                  "grab_s", "pour_s", "dispose_s", "seq", "enrolment_index"}
 
 Locate = Callable[[int], str]  # row index (0-based) -> "trials.csv line 7"

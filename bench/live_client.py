@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 import httpx
 import websockets
 
-from app.pilot.page_input import FrameClock, input_frame, ws_base
+from app.pilot.page_input import FrameClock, input_frame, page_frame, ws_base
 from app.sim.viewer.wire import POSE_MESSAGES, SUBPROTOCOL, decode_frame
 
 
@@ -124,6 +124,12 @@ class Page:
     async def run(self, stop: asyncio.Event) -> None:
         """Stick input at ``rate_hz`` until ``stop`` is set (absolute schedule: no drift)."""
         assert self._session is not None
+        try:  # the page is ready once its view has the scene: the trial's clock starts then
+            await asyncio.wait_for(self.load.replay_done.wait(), 30.0)
+            await self._session.send(page_frame(view=True, input_kind="gamepad"))
+        except (asyncio.TimeoutError, websockets.ConnectionClosed) as exc:
+            self.load.errors.append(f"the page could not say it was ready: {exc!r}")
+            return
         await asyncio.sleep(self.phase / self.rate_hz)
         clock, seq = FrameClock(self.rate_hz), 0
         while not stop.is_set():

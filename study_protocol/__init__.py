@@ -33,7 +33,7 @@ from study_protocol.instruments import (
 from study_protocol.loading import bundled_protocols, load_protocol, parse_protocol, protocol_from_dict
 from study_protocol.outcomes import OUTCOMES, classify_outcome
 from study_protocol.plan import SessionPlan, Step, build_plan
-from study_protocol.schema import Condition, Protocol, TrialSpec
+from study_protocol.schema import ClockRules, Condition, Protocol, TrialSpec
 from study_protocol.session import (
     ACTIONS,
     Event,
@@ -64,7 +64,7 @@ from study_protocol.tlx import (
 __all__ = [
     "ACTIONS", "INSTRUMENTS", "LIKERT", "NASA_TLX", "OUTCOMES", "TLX_PAIRS", "TLX_PAIR_IDS",
     "Assignment", "AssignmentError", "Condition", "Event", "Instrument", "Issue", "Item",
-    "Protocol", "ProtocolError", "ProtocolFileError", "ResponseError", "SessionPlan",
+    "ClockRules", "Protocol", "ProtocolError", "ProtocolFileError", "ResponseError", "SessionPlan",
     "SessionState", "Step", "TransitionError", "TrialSpec",
     "allowed_actions", "apply", "apply_event", "assign", "build_plan", "bundled_protocols",
     "check_assignment", "classify_outcome", "consent", "describe", "finish", "finish_trial", "get_instrument",

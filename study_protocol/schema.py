@@ -112,6 +112,25 @@ class TrialSpec(Frozen):
     duration_s: float = Field(gt=0, le=3600, allow_inf_nan=False, strict=True)
 
 
+class ClockRules(Frozen):
+    """When a trial's clock runs. The participant's page is ready when it is open,
+    visible and has what ``page_needs`` lists: ``view`` (the 3-D view shows the scene)
+    and ``input`` (a controller works: a gamepad seen, or keys used); a lab whose
+    participants watch a real robot needs no view. ``wait_for_page``: the clock starts
+    only once the page is ready, so no trial time passes before the participant can
+    act. ``pause_when_page_away``: it pauses while the page is not ready (hidden,
+    reloading, view or controller lost, connection lost) and goes on when it is."""
+
+    wait_for_page: bool = Field(True, strict=True)
+    pause_when_page_away: bool = Field(True, strict=True)
+    page_needs: tuple[Literal["view", "input"], ...] = ("view", "input")
+
+    @model_validator(mode="after")
+    def _distinct(self) -> "ClockRules":
+        raise_rule_errors("ClockRules", _duplicates("page_needs", self.page_needs))
+        return self
+
+
 class Protocol(Frozen):
     """A whole study protocol.
 
@@ -120,6 +139,7 @@ class Protocol(Frozen):
     a Williams design, participant k gets row k mod rows; ``random``: a shuffle
     seeded by ``seed`` and k). Every condition runs the same ``trials`` in order,
     followed by the ``questionnaires``. ``outcomes`` are the subtasks scored per trial.
+    ``clock`` says when a trial's clock runs (:class:`ClockRules`).
     """
 
     name: Annotated[StrictStr, Field(min_length=1, max_length=80)] = "protocol"
@@ -132,6 +152,7 @@ class Protocol(Frozen):
     trials: tuple[TrialSpec, ...] = Field(min_length=1)
     questionnaires: tuple[InstrumentId, ...] = ("nasa_tlx", "likert")
     outcomes: tuple[OutcomeId, ...] = Field(("grab", "pour", "dispose"), min_length=1)
+    clock: ClockRules = Field(default_factory=lambda: ClockRules())
 
     @model_validator(mode="after")
     def _rules(self) -> "Protocol":

@@ -14,6 +14,7 @@ the other tab cannot stop, move or flood the robot through it.
 
 from __future__ import annotations
 
+import itertools
 import math
 import threading
 import time
@@ -24,8 +25,17 @@ from typing import Any
 
 from app.live.errors import InputError, SessionClosedError
 from app.live.input import (
-    BUTTONS, ButtonCounts, InputMessage, PingMessage, RateLimiter, VisibilityMessage, parse_message, pong,
-    press_delta, rate_limited_error,
+    BUTTONS,
+    ButtonCounts,
+    InputMessage,
+    PageMessage,
+    PingMessage,
+    RateLimiter,
+    VisibilityMessage,
+    parse_message,
+    pong,
+    press_delta,
+    rate_limited_error,
 )
 
 
@@ -39,7 +49,8 @@ class InputSnapshot:
     reported round trip [ms] or None; errors: refused messages since the last snapshot
     (at most the 16 newest) and refused_total, their count since the session started;
     received_at: when the held stick arrived [s, the state's clock] (-inf: never, or
-    released), so the loop can tell a new message from a held one.
+    released), so the loop can tell a new message from a held one; page: the
+    connected page's last report of itself (None: no page, or one that never said).
     """
 
     stick: tuple[float, float]
@@ -51,6 +62,7 @@ class InputSnapshot:
     refused_total: int = 0
     dropped_total: int = 0
     received_at: float = -math.inf
+    page: PageMessage | None = None
 
 
 @dataclass
@@ -64,6 +76,8 @@ class InputState:
     _hidden: bool = False
     _presses: dict[str, int] = field(default_factory=lambda: dict.fromkeys(BUTTONS, 0))
     _rtt_ms: float | None = None
+    _page: PageMessage | None = None
+    _page_from: int = 0  # the connection whose page it is (0: none)
     _errors: deque[InputError] = field(default_factory=lambda: deque(maxlen=16))
     refused: int = 0
     dropped: int = 0
@@ -93,20 +107,30 @@ class InputState:
         with self._lock:
             self._hidden = hidden
 
+    def set_page(self, view: bool, input_kind: str, render_fps: float | None, source: int = 0) -> None:
+        """The report of the page on connection ``source`` (any id, unique per connection)."""
+        with self._lock:
+            self._page, self._page_from = PageMessage(view, input_kind, render_fps), source
+
     def set_rtt(self, rtt_ms: float) -> None:
         with self._lock:
             self._rtt_ms = rtt_ms
 
-    def release(self) -> None:
-        """A connection closed: centre the stick."""
+    def release(self, source: int = 0) -> None:
+        """A connection closed: centre the stick; its page is not there any more."""
         with self._lock:
             self._stick, self._received_at = (0.0, 0.0), -math.inf
+            if self._page_from == source:
+                self._page, self._page_from = None, 0
 
-    def hand_over(self) -> None:
-        """Another connection takes control: centre the stick and forget the old page's
-        visibility (the robot waits for the new page's input)."""
+    def hand_over(self, source: int = 0) -> None:
+        """Another connection takes control from ``source``: centre the stick and forget the
+        old page's visibility and report (the robot waits for the new page's input; a report
+        the new page sent already stays)."""
         with self._lock:
             self._stick, self._received_at, self._hidden = (0.0, 0.0), -math.inf, False
+            if self._page_from == source:
+                self._page, self._page_from = None, 0
 
     def take(self, now: float) -> InputSnapshot:
         """The input for the control step at ``now`` [s, same clock]; drains presses and errors."""
@@ -117,7 +141,10 @@ class InputState:
             errors = tuple(self._errors)
             self._errors.clear()
             return InputSnapshot(self._stick, now - self._received_at, self._hidden, presses, self._rtt_ms,
-                                 errors, self.refused, self.dropped, self._received_at)
+                                 errors, self.refused, self.dropped, self._received_at, self._page)
+
+
+_CONNECTIONS = itertools.count(1)  # ids of connections, for whose page a report is
 
 
 class InputChannel:
@@ -134,6 +161,7 @@ class InputChannel:
         self._rebase = False  # the next input's counters are the new baseline (control came back)
         self.closed = False
         self.active = True
+        self._id = next(_CONNECTIONS)
 
     def receive(self, raw: str | bytes) -> list[dict[str, Any]]:
         """Handle one frame; returns the replies (pong, error) as JSON-ready dicts.
@@ -161,6 +189,9 @@ class InputChannel:
             if message.rtt_ms is not None:
                 self._state.set_rtt(message.rtt_ms)
             return [pong(message)]
+        if isinstance(message, PageMessage):
+            self._state.set_page(message.view, message.input, message.render_fps, self._id)
+            return []
         assert isinstance(message, VisibilityMessage)
         self._state.set_hidden(message.hidden)
         return []
@@ -181,7 +212,7 @@ class InputChannel:
         if self.active:
             self.active = False
             if not self.closed:
-                self._state.hand_over()
+                self._state.hand_over(self._id)
 
     def activate(self) -> None:
         """This connection controls again; presses made meanwhile are not applied."""
@@ -202,4 +233,4 @@ class InputChannel:
         if not self.closed:
             self.closed = True
             if self.active:
-                self._state.release()
+                self._state.release(self._id)

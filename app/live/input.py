@@ -7,6 +7,7 @@ Client -> server, one JSON object per text (or UTF-8 binary) frame of at most
      "buttons": {"gripper": 3, "reset": 0, "mode": 1}}
     {"type": "ping", "t": 12345.6, "rtt_ms": 18.5}        # rtt_ms optional
     {"type": "visibility", "hidden": true}
+    {"type": "page", "view": true, "input": "gamepad", "render_fps": 24.5}
 
 - ``seq``: integer in [0, 2**53], increasing within a connection (older ones are ignored);
 - ``t``: the client's clock [ms] (``performance.now()``), echoed in the pong;
@@ -18,7 +19,13 @@ Client -> server, one JSON object per text (or UTF-8 binary) frame of at most
   accepted message, so a press is never lost with a dropped message and never
   repeated when the same counters are sent again; a counter may not decrease;
 - ``rtt_ms``: the round trip the client measured with its previous ping [ms], in
-  [0, 60000]; shown to the experimenter as the session's latency.
+  [0, 60000]; shown to the experimenter as the session's latency;
+- ``page``: what the participant can use: ``view`` the 3-D view shows the session's
+  scene, ``input`` the controller in use (``gamepad``: a pad is seen; ``keyboard``:
+  keys were used; ``none``: neither, e.g. a pad lost or not yet pressed), and
+  ``render_fps`` the view's frame rate [frames/s] or null. Sent when it changes
+  and about once a second; a trial's clock waits for (and, by the protocol, pauses
+  without) a page that shows the view and has input.
 
 The client sends an input message every animation frame (at least every 100 ms
 while the page is visible): input older than 250 ms counts as a centred stick.
@@ -52,7 +59,10 @@ _FIELDS = {
     "input": ({"type", "seq", "t", "axes", "buttons"}, set()),
     "ping": ({"type", "t"}, {"rtt_ms"}),
     "visibility": ({"type", "hidden"}, set()),
+    "page": ({"type", "view", "input"}, {"render_fps"}),
 }
+INPUT_KINDS = ("gamepad", "keyboard", "none")
+MAX_RENDER_FPS = 1000.0
 
 
 @dataclass(frozen=True)
@@ -84,7 +94,16 @@ class VisibilityMessage:
     hidden: bool
 
 
-ClientMessage = InputMessage | PingMessage | VisibilityMessage
+@dataclass(frozen=True)
+class PageMessage:
+    """What the page reports of itself (see the module docstring)."""
+
+    view: bool  # the 3-D view shows the session's scene
+    input: str  # one of INPUT_KINDS
+    render_fps: float | None = None  # the view's frames per second
+
+
+ClientMessage = InputMessage | PingMessage | VisibilityMessage | PageMessage
 
 
 def _refuse_constant(name: str) -> Any:
@@ -191,10 +210,24 @@ def parse_message(raw: str | bytes) -> ClientMessage:
         rtt = obj.get("rtt_ms")
         return PingMessage(t=finite_number(obj["t"], "t", 0.0, MAX_CLIENT_MS),
                            rtt_ms=None if rtt is None else finite_number(rtt, "rtt_ms", 0.0, MAX_RTT_MS))
+    if kind == "page":
+        return parse_page(obj)
     hidden = obj["hidden"]
     if not isinstance(hidden, bool):
         raise InputError("bad_field", "hidden must be true or false")
     return VisibilityMessage(hidden=hidden)
+
+
+def parse_page(obj: dict[str, Any]) -> PageMessage:
+    """A ``page`` message's fields, checked."""
+    if not isinstance(obj["view"], bool):
+        raise InputError("bad_field", "view must be true or false")
+    kind = obj["input"]
+    if not isinstance(kind, str) or kind not in INPUT_KINDS:
+        raise InputError("bad_field", "input must be one of " + ", ".join(INPUT_KINDS))
+    fps = obj.get("render_fps")
+    return PageMessage(view=obj["view"], input=kind,
+                       render_fps=None if fps is None else finite_number(fps, "render_fps", 0.0, MAX_RENDER_FPS))
 
 
 def press_delta(previous: ButtonCounts, current: ButtonCounts, cap: int = 4) -> dict[str, int]:

@@ -37,13 +37,21 @@ from app.live.conditions import Condition, ControllerFactory, mode_label
 from app.live.errors import SessionClosedError, TrialError
 from app.live.input import BUTTON_BITS
 from app.live.latency import LatencyWindow
+from app.live.page_health import PageHealth
 from app.live.phase import PhaseLock, PhaseLockConfig
 from app.live.sampling import SampleBuilder, sample_flags
 from app.live.session import LiveSession
 from app.live.sinks import SampleSink
 from app.live.threads import realtime_here, single_thread_blas_here
 from app.live.timing import TickTimer
-from app.live.trial import SUBTASKS, EndReason, Trial, TrialClock, TrialSummary
+from app.live.trial import (
+    SUBTASKS,
+    ClockPolicy,
+    EndReason,
+    Trial,
+    TrialClock,
+    TrialSummary,
+)
 from app.sim.controllers import Controller, ModeSwitching
 from app.sim.detectors import SubtaskMonitor
 from app.sim.viewer.stream import SceneStream, hide_gui
@@ -83,6 +91,27 @@ class RuntimeConfig:
     realtime_priority: int | None = 10
 
 
+def clock_state(trial: Trial | None) -> str | None:
+    """The trial clock as the page and the dashboard show it: None (no trial),
+    ``waiting`` (for the page to be ready), ``running``, ``paused`` (the experimenter)
+    or ``page_away`` (held while the page is not ready)."""
+    if trial is None:
+        return None
+    if not trial.clock.started:
+        return "waiting"
+    holds = trial.clock.holds
+    if "experimenter" in holds:
+        return "paused"
+    return "page_away" if holds else "running"
+
+
+def page_state(snap: InputSnapshot) -> dict[str, Any]:
+    """What the loop knows of the page, for an event: connected, hidden, view, input."""
+    page = snap.page
+    return {"connected": page is not None, "hidden": snap.hidden, "view": page is not None and page.view,
+            "input": None if page is None else page.input}
+
+
 class SessionRuntime(LiveSession):
     """The live session of one participant (see the module docstring), in this process.
     Starts its viser server and loop thread at construction; :meth:`close` stops both."""
@@ -102,6 +131,7 @@ class SessionRuntime(LiveSession):
         self._requests: queue.SimpleQueue[tuple[str, Any, Future]] = queue.SimpleQueue()
         self._trial: Trial | None = None
         self.last_summary: TrialSummary | None = None
+        self._last_end: dict[str, Any] | None = None  # {trial_id, reason} of the last trial ended
         self._subtasks: dict[str, float | None] = dict.fromkeys(SUBTASKS)
         self._status_lock = threading.Lock()
         self._status: dict[str, Any] = {}
@@ -117,6 +147,7 @@ class SessionRuntime(LiveSession):
         self._closed = False
         self._command_lock = threading.Lock()  # a command is queued before close() or refused
         self._sample = SampleBuilder(self.world)
+        self.page_health = PageHealth(window_ticks=config.timing_window)
         self._server = viser.ViserServer(host=config.host, port=config.port, verbose=False)
         try:
             hide_gui(self._server)
@@ -142,11 +173,12 @@ class SessionRuntime(LiveSession):
             raise SessionClosedError("this live session has ended")
         return InputChannel(self.input, self.config.max_messages_per_s, self.config.max_presses)
 
-    def start_trial(self, trial_id: int, duration_s: float, condition: Condition) -> Future:
+    def start_trial(self, trial_id: int, duration_s: float, condition: Condition,
+                    clock: ClockPolicy = ClockPolicy()) -> Future:
         """See :meth:`LiveSession.start_trial`; ConditionError and ValueError are raised here."""
         TrialClock(duration_s, 0.0)  # validates the duration before anything is queued
         controller = self._controllers.build(condition, self._state_dim)
-        return self._command("start", (int(trial_id), float(duration_s), controller))
+        return self._command("start", (int(trial_id), float(duration_s), controller, clock))
 
     def status(self) -> dict[str, Any]:
         with self._status_lock:
@@ -167,7 +199,7 @@ class SessionRuntime(LiveSession):
         with self._status_lock:
             errors = dict(self._errors)
         return {**snap, "frames": self._frames, "loop_errors": errors, "input_refused": self.input.refused,
-                "input_dropped": self.input.dropped, "viewers": viewers}
+                "input_dropped": self.input.dropped, "viewers": viewers, **self.page_health.stats()}
 
     def joint_positions(self) -> np.ndarray:
         """The arm's joint positions now (7,) [rad]: what a check of "did the robot move" reads."""
@@ -238,12 +270,16 @@ class SessionRuntime(LiveSession):
                 except queue.Empty:
                     break
                 done.append((future, self._guard("command", self._apply, kind, payload, now, return_error=True)))
-            trial = self._trial
-            if trial is not None and not trial.clock.paused and trial.clock.elapsed(now) >= trial.clock.duration_s:
-                self._end("completed", now)
             snap = self.input.take(now)
             self._rtt, self._used_arrival = snap.rtt_ms, snap.received_at
             self._input_errors(snap, now)
+            trial = self._trial
+            if trial is not None:
+                self._gate(trial, snap, now)
+                if not trial.clock.paused and trial.clock.elapsed(now) >= trial.clock.duration_s:
+                    self._end("completed", now)
+            for kind, payload in self.page_health.page(snap.page, now, running=self._trial is not None):
+                self._emit(kind, payload)
             trial = self._trial
             stepped = trial is not None and not trial.clock.paused
             if stepped:
@@ -275,31 +311,51 @@ class SessionRuntime(LiveSession):
         if kind == "start":
             if trial is not None:
                 raise TrialError(f"trial {trial.trial_id} is still running: abort it before starting another")
-            trial_id, duration_s, controller = payload
+            trial_id, duration_s, controller, policy = payload
             self._single_thread_blas()  # a map may have loaded another BLAS
             self.world.reset_scene()
             self.monitor.reset()
             self.controller = controller
-            self._trial = Trial(trial_id, TrialClock(duration_s, now), controller)
+            self._trial = Trial(trial_id, TrialClock(duration_s, now, waiting=policy.wait_for_page), controller,
+                                policy=policy)
             self._subtasks = self._trial.subtasks
-            self._emit("trial_start", {"trial_id": trial_id, "duration_s": duration_s})
+            self.page_health.trial_started()
+            self._emit("trial_start", {"trial_id": trial_id, "duration_s": duration_s,
+                                       "waits_for_page": policy.wait_for_page})
             return
         if trial is None:
             raise TrialError(f"cannot {kind}: no trial is running")
         if kind == "pause":
-            if trial.clock.paused:
+            if not trial.clock.hold("experimenter", now):
                 raise TrialError("the trial is already paused")
-            trial.clock.pause(now)
-            self._emit("pause", {"t": trial.clock.elapsed(now)})
+            self._emit("pause", {"t": trial.clock.elapsed(now), "reason": "experimenter"})
         elif kind == "resume":
-            if not trial.clock.paused:
+            if not trial.clock.release("experimenter", now):
                 raise TrialError("the trial is not paused")
-            trial.clock.resume(now)
-            self._emit("resume", {"t": trial.clock.elapsed(now)})
+            self._emit("resume", {"t": trial.clock.elapsed(now), "reason": "experimenter",
+                                  "paused_s": round(trial.clock.paused_s(now), 4)})
         elif kind == "abort":
             self._end("aborted", now)
         else:
             raise TrialError(f"unknown command {kind!r}")
+
+    def _gate(self, trial: Trial, snap: InputSnapshot, now: float) -> None:
+        """The page decides when the clock runs (see :class:`ClockPolicy`): start a waiting
+        clock once the page is ready; hold it (reason ``page``) while the page is away."""
+        clock, policy = trial.clock, trial.policy
+        ready = policy.page_ready(snap.page, snap.hidden)
+        if not clock.started:
+            if ready or not policy.wait_for_page:
+                clock.begin(now)
+                self._emit("clock_start", {"waited_s": round(clock.waited_s, 4)})
+            return
+        if not policy.pause_when_page_away:
+            return
+        if not ready and clock.hold("page", now):
+            self._emit("pause", {"t": round(clock.elapsed(now), 4), "reason": "page", "page": page_state(snap)})
+        elif ready and clock.release("page", now):
+            self._emit("resume", {"t": round(clock.elapsed(now), 4), "reason": "page",
+                                  "paused_s": round(clock.paused_s(now), 4)})
 
     def _step(self, trial: Trial, snap: InputSnapshot, now: float) -> None:
         world, t = self.world, trial.clock.elapsed(now)
@@ -334,6 +390,8 @@ class SessionRuntime(LiveSession):
         if self._sink is not None:
             self._guard("sink", self._sink.append, self._sample(trial.trial_id, t, stick, buttons, qdot, flags))
         trial.samples += 1
+        trial.stale_samples += stale
+        self.page_health.sample(stale)
 
     def _end(self, reason: EndReason, now: float) -> None:
         trial, self._trial = self._trial, None
@@ -341,6 +399,7 @@ class SessionRuntime(LiveSession):
             return
         summary = trial.summary(reason, now)
         self.last_summary = summary
+        self._last_end = {"trial_id": trial.trial_id, "reason": reason}
         self._emit("trial_end", summary.as_dict())
         if self._on_trial_end is not None:
             self._guard("on_trial_end", self._on_trial_end, summary)
@@ -357,7 +416,9 @@ class SessionRuntime(LiveSession):
             "mode": None if trial is None else mode_label(self.controller.mode),
             "latency_ms": self._rtt,
             "running": trial is not None,
-            "paused": trial is not None and trial.clock.paused,
+            "paused": trial is not None and "experimenter" in trial.clock.holds,
+            "clock": clock_state(trial),
+            "last_end": self._last_end,
         }
         with self._status_lock:
             self._status = status

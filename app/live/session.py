@@ -17,7 +17,7 @@ import numpy as np
 
 from app.live.channel import InputChannel
 from app.live.conditions import Condition
-from app.live.trial import TrialSummary
+from app.live.trial import ClockPolicy, TrialSummary
 
 
 class LiveSession(ABC):
@@ -42,9 +42,11 @@ class LiveSession(ABC):
         """An input channel for a new participant connection (SessionClosedError once closed)."""
 
     @abstractmethod
-    def start_trial(self, trial_id: int, duration_s: float, condition: Condition) -> Future:
+    def start_trial(self, trial_id: int, duration_s: float, condition: Condition,
+                    clock: ClockPolicy = ClockPolicy()) -> Future:
         """Start a trial at the next control step: the scene reset, a fresh controller for
-        ``condition``, a timer of ``duration_s`` [s]. ConditionError (a bad map) and
+        ``condition``, a timer of ``duration_s`` [s] that runs as ``clock`` says (it may
+        wait for the participant's page, and pause while the page is away). ConditionError (a bad map) and
         ValueError (a bad duration) are raised here or come through the future;
         TrialError (one is running) comes through the future."""
 
@@ -52,7 +54,9 @@ class LiveSession(ABC):
     def status(self) -> dict[str, Any]:
         """What the participant may see: t_left [s] or None, subtasks {grab, pour, dispose:
         trial time [s] or None}, mode (a neutral label, mode switching only, else None),
-        latency_ms (the client's round trip) or None, running, paused."""
+        latency_ms (the client's round trip) or None, running, paused (by the
+        experimenter), clock (see :func:`app.live.runtime.clock_state`), last_end
+        ({trial_id, reason} of the last trial that ended, or None)."""
 
     @abstractmethod
     def stats(self) -> dict[str, Any]:

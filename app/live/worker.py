@@ -54,7 +54,7 @@ from app.live.runtime import EventCallback, RuntimeConfig, SessionRuntime, Trial
 from app.live.session import LiveSession
 from app.live.sinks import SampleSink
 from app.live.threads import realtime_here
-from app.live.trial import SUBTASKS, TrialClock, TrialSummary
+from app.live.trial import SUBTASKS, ClockPolicy, TrialClock, TrialSummary
 
 log = logging.getLogger(__name__)
 
@@ -67,7 +67,8 @@ START_TIMEOUT_S = 60.0  # importing, building the world and its meshes take abou
 REPLY_TIMEOUT_S = 5.0
 
 # the writes an InputChannel makes to its InputState; only these cross to the worker
-INPUT_CALLS = frozenset({"set_input", "refuse", "drop", "set_hidden", "set_rtt", "release", "hand_over"})
+INPUT_CALLS = frozenset({"set_input", "refuse", "drop", "set_hidden", "set_page", "set_rtt", "release",
+                         "hand_over"})
 
 
 class RemoteInputState:
@@ -115,7 +116,8 @@ class WorkerSessionRuntime(LiveSession):
         self._running_trial: int | None = None  # as far as the server has heard
         self._heard: dict[str, Any] = {"resets": 0, "gripper_toggles": 0, "subtasks": dict.fromkeys(SUBTASKS)}
         self._status: dict[str, Any] = {"t_left": None, "subtasks": dict.fromkeys(SUBTASKS), "mode": None,
-                                        "latency_ms": None, "running": False, "paused": False}
+                                        "latency_ms": None, "running": False, "paused": False, "clock": None,
+                                        "last_end": None}
         ctx = multiprocessing.get_context("spawn")  # never fork a server's threads
         self._conn, child = ctx.Pipe(duplex=True)
         self._room = select.poll()
@@ -162,7 +164,8 @@ class WorkerSessionRuntime(LiveSession):
             raise SessionClosedError("this live session has ended")
         return InputChannel(self.input, self.config.max_messages_per_s, self.config.max_presses)  # type: ignore[arg-type]
 
-    def start_trial(self, trial_id: int, duration_s: float, condition: Condition) -> Future:
+    def start_trial(self, trial_id: int, duration_s: float, condition: Condition,
+                    clock: ClockPolicy = ClockPolicy()) -> Future:
         """As :meth:`SessionRuntime.start_trial`; a map goes by its folder (``map_path``),
         which the worker loads (once per worker). ConditionError from the worker comes
         through the future."""
@@ -172,7 +175,7 @@ class WorkerSessionRuntime(LiveSession):
         elif condition.action_map is not None:
             raise ConditionError("a live session in a worker process needs the map's folder (map_path), "
                                  "not a loaded map")
-        future = self._command("start", (int(trial_id), float(duration_s), condition))
+        future = self._command("start", (int(trial_id), float(duration_s), condition, clock))
         future.add_done_callback(lambda f: self._started(f, int(trial_id), float(duration_s)))
         return future
 

@@ -3,6 +3,8 @@ load test's pages and the tests.
 
 - :func:`input_frame`: one ``input`` message of the session WebSocket, as the page's
   gamepad loop writes it (axes in [-1, 1], button press counters since the page loaded).
+- :func:`page_frame`: the ``page`` message a page sends of itself: its view shows the
+  scene, its controller works (a trial's clock waits for this);
 - :class:`FrameClock`: sends on absolute deadlines at the display's rate, as
   ``requestAnimationFrame`` does. Waiting one period after each send would make the
   rate 1 / (period + send time), a client slower than the loop, which the loop's
@@ -28,6 +30,11 @@ def input_frame(seq: int, axes: Sequence[float] = (0.0, 0.0), buttons: Mapping[s
     counts = {name: int((buttons or {}).get(name, 0)) for name in BUTTONS}
     return json.dumps({"type": "input", "seq": int(seq), "t": float(t_ms),
                        "axes": [float(a) for a in axes], "buttons": counts})
+
+
+def page_frame(view: bool = True, input_kind: str = "gamepad", render_fps: float | None = None) -> str:
+    """The JSON text of one ``page`` message (see :mod:`app.live.input`)."""
+    return json.dumps({"type": "page", "view": bool(view), "input": input_kind, "render_fps": render_fps})
 
 
 class FrameClock:

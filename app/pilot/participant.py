@@ -23,7 +23,7 @@ from typing import Any
 import httpx
 from websockets.sync.client import connect
 
-from app.pilot.page_input import BUTTONS, FrameClock, input_frame, ws_base
+from app.pilot.page_input import BUTTONS, FrameClock, input_frame, page_frame, ws_base
 from app.pilot.steering import Command, ConstantSteering, Steering
 from app.pilot.view import SceneWatcher
 
@@ -105,6 +105,9 @@ class ScriptedParticipant:
 
             reader = threading.Thread(target=read, daemon=True)
             reader.start()
+            # a script needs no 3-D view to act (one that steers by it watches it below): its
+            # "page" is ready at once, so the trial's clock starts
+            ws.send(page_frame(view=True, input_kind="gamepad"))
             state = self._call("POST", f"/trials/{step_id}/start")
             steering = self.steering
             assert steering is not None

@@ -128,8 +128,12 @@ class Flow:
             return self._record(db, participant, where, "start_trial", step_id, trial.id), trial.id
 
     def end_trial(self, db: Session, participant: Participant, trial_id: int, *, completed: bool,
-                  resets: int, gripper_toggles: int, subtasks: dict[str, float | None]) -> Where:
-        """Store a trial's end: ``completed`` moves on, otherwise (aborted) the trial repeats."""
+                  resets: int, gripper_toggles: int, subtasks: dict[str, float | None],
+                  active_s: float | None = None, paused_s: float | None = None,
+                  waited_s: float | None = None) -> Where:
+        """Store a trial's end: ``completed`` moves on, otherwise (aborted) the trial repeats.
+        active_s, paused_s, waited_s: the live clock's times [s] (None: not measured, as
+        for a trial that never ran; the duration is then the wall time)."""
         with self.lock(participant.id):
             where = self.where(db, participant)
             trial = storage.get_trial(db, trial_id=trial_id)
@@ -141,7 +145,7 @@ class Flow:
                                  status="completed" if completed else "aborted",
                                  resets=resets, gripper_toggles=gripper_toggles,
                                  grab_s=done["grab"], pour_s=done["pour"], dispose_s=done["dispose"],
-                                 outcome=outcome)
+                                 outcome=outcome, active_s=active_s, paused_s=paused_s, waited_s=waited_s)
             if where.state.running and where.state.step == trial.step_id:
                 action = "finish_trial" if completed else "interrupt_trial"
                 return self._record(db, participant, where, action, trial.step_id, trial_id)

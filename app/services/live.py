@@ -31,7 +31,7 @@ from app.live.registry import LiveSessions
 from app.live.runtime import SessionRuntime
 from app.live.session import LiveSession
 from app.live.sinks import SampleWriterSink
-from app.live.trial import TrialSummary
+from app.live.trial import ClockPolicy, TrialSummary
 from app.live.worker import WorkerSessionRuntime
 from app.services.conditions import StudyConditions
 from app.services.flow import Flow, Where
@@ -118,7 +118,10 @@ class LiveHub:
         where, trial_id = self.flow.start_trial(db, participant, step_id)
         self._trial[participant.id] = trial_id
         try:
-            runtime.start_trial(trial_id, step.duration_s, live_condition).result(timeout=5.0)
+            rules = protocol.clock
+            clock = ClockPolicy(wait_for_page=rules.wait_for_page, pause_when_page_away=rules.pause_when_page_away,
+                                page_needs=tuple(rules.page_needs))
+            runtime.start_trial(trial_id, step.duration_s, live_condition, clock).result(timeout=5.0)
         except Exception:
             self._trial.pop(participant.id, None)
             self.flow.end_trial(db, participant, trial_id, completed=False, resets=0, gripper_toggles=0,
@@ -139,7 +142,8 @@ class LiveHub:
                         p = storage.get_participant(s, participant_id=participant_id)
                         self.flow.end_trial(s, p, summary.trial_id, completed=summary.reason == "completed",
                                             resets=summary.resets, gripper_toggles=summary.gripper_toggles,
-                                            subtasks=summary.subtasks)
+                                            subtasks=summary.subtasks, active_s=summary.elapsed_s,
+                                            paused_s=summary.paused_s, waited_s=summary.waited_s)
                     return
                 except storage.StorageError:
                     raise

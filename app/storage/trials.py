@@ -66,9 +66,15 @@ def finish_trial(
     session: Session, *, trial_id: int, status: TrialStatus | str = TrialStatus.completed,
     ended_at: datetime | None = None, resets: int = 0, gripper_toggles: int = 0,
     grab_s: float | None = None, pour_s: float | None = None, dispose_s: float | None = None,
-    outcome: Outcome | str | None = None,
+    outcome: Outcome | str | None = None, active_s: float | None = None, paused_s: float | None = None,
+    waited_s: float | None = None,
 ) -> Trial:
-    """Finish a running trial with its measures; ``duration_s`` is computed from the times.
+    """Finish a running trial with its measures.
+
+    active_s: the trial clock's active time [s], stored as ``duration_s`` (None: the
+    wall time from start to end); paused_s: time its clock was held after it started
+    (pauses, the page away); waited_s: time it waited for the participant's page
+    before its clock started.
 
     grab_s, pour_s, dispose_s: seconds from the trial's start at which each
     subtask was achieved (None: not achieved). outcome: the automatic outcome
@@ -91,7 +97,9 @@ def finish_trial(
     with committing(session):
         trial.status = status
         trial.ended_at = ended_at
-        trial.duration_s = duration
+        trial.duration_s = duration if active_s is None else optional_seconds(active_s, "active_s")
+        trial.paused_s = optional_seconds(paused_s, "paused_s")
+        trial.waited_s = optional_seconds(waited_s, "waited_s")
         trial.resets = require_count(resets, "resets")
         trial.gripper_toggles = require_count(gripper_toggles, "gripper_toggles")
         trial.grab_s = optional_seconds(grab_s, "grab_s")

@@ -20,8 +20,10 @@ if TYPE_CHECKING:
 class Trial(Base):
     """One attempt at one protocol step (``c2.trial1``) of a condition run.
 
-    Times are wall-clock UTC; ``duration_s`` and the subtask times are seconds
-    from the trial's start (a subtask time is None when it was not achieved).
+    Times are wall-clock UTC; ``duration_s`` (the clock's active time), ``paused_s``
+    (held after it started: pauses, the page away), ``waited_s`` (waiting for the
+    participant's page before it started) and the subtask times are seconds of the
+    trial's clock (a subtask time is None when it was not achieved).
     ``outcome`` is the automatic one; an experimenter's correction goes to the
     ``override_*`` columns and never replaces it.
     """
@@ -42,6 +44,8 @@ class Trial(Base):
     started_at: Mapped[datetime] = mapped_column(default=utcnow)
     ended_at: Mapped[datetime | None]
     duration_s: Mapped[float | None]
+    paused_s: Mapped[float | None]
+    waited_s: Mapped[float | None]
     status: Mapped[TrialStatus] = mapped_column(
         enum_column(TrialStatus, "trial_status"), default=TrialStatus.running, index=True)
     resets: Mapped[int] = mapped_column(default=0)

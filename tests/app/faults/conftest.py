@@ -13,7 +13,7 @@ from typing import Any
 import yaml
 from websockets.sync.client import connect
 
-from app.pilot.page_input import BUTTONS, FrameClock, input_frame, ws_base
+from app.pilot.page_input import BUTTONS, FrameClock, input_frame, page_frame, ws_base
 from app.startup import protocol_text
 
 
@@ -57,8 +57,14 @@ class Page:
             t.start()
 
     def _send(self) -> None:
-        clock, seq = FrameClock(60.0), 0
+        clock, seq, frames = FrameClock(60.0), 0, 0
         while not self._stop.is_set():
+            if frames % 60 == 0:  # once a second, as the browser's page: its view and pad work
+                try:
+                    self.ws.send(page_frame())
+                except Exception:  # noqa: BLE001 - the socket closed
+                    return
+            frames += 1
             if self.sending.is_set():
                 try:
                     self.ws.send(input_frame(seq, self.axes, self.buttons, t_ms=clock.elapsed() * 1e3))

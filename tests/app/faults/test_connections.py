@@ -1,6 +1,7 @@
-"""A participant's connection dropping and coming back mid-trial (the robot stops while it is
-away, the samples say so, it moves again after), and one link open in two tabs (only the
-newest controls; the other is told, and is ignored until the newest closes)."""
+"""A participant's connection dropping and coming back mid-trial (the robot and the trial's
+clock stop while it is away, the events say so, it moves again after), and one link open in
+two tabs (only the newest controls; the other is told, and is ignored until the newest
+closes)."""
 
 from __future__ import annotations
 
@@ -50,6 +51,22 @@ def samples_of(server, participant_id: int) -> dict[str, np.ndarray]:
     return cols
 
 
+def trial_of(server, participant_id: int):
+    db = Database(server.database_url)
+    with db.session() as s:
+        trial = storage.list_trials(s, participant_id=participant_id)[0]
+    db.dispose()
+    return trial
+
+
+def events_of(server, participant_id: int, kind: str) -> list[dict]:
+    db = Database(server.database_url)
+    with db.session() as s:
+        payloads = [e.payload for e in storage.list_events(s, participant_id=participant_id, kind=kind)]
+    db.dispose()
+    return payloads
+
+
 def start_trial(base: str) -> None:
     assert httpx.post(base + "/trials/c1.trial1/start", timeout=30).json()["running"]
 
@@ -71,19 +88,21 @@ def test_a_dropped_connection_stops_the_robot_until_it_returns(running):
 
     s = samples_of(server, enrolled["id"])
     stale = (s["flags"] & FLAG_STALE_INPUT) != 0
-    assert not stale[:60].any() and not stale[-60:].any()  # moving at the start and after the return
-    gap = np.flatnonzero(stale)
-    assert len(gap) and np.all(np.diff(gap) == 1)  # one stretch: while the page was away
-    away = s["t"][gap[-1]] - s["t"][gap[0]]
-    assert 2.4 < away < 3.8, away
-    assert np.all(s["stick_x"][gap] == 0) and np.all(s["stick_y"][gap] == 0)
-    assert np.all(s["qd"][gap] == 0)  # nothing commanded
-    settled = gap[gap > gap[0] + 20]  # a third of a second to settle
-    drift = np.linalg.norm(s["ee"][settled] - s["ee"][settled[0]], axis=1).max()
-    assert drift < 0.002, drift  # the robot stood still
-    after = np.arange(gap[-1] + 1, len(s["t"]))
-    assert np.all(np.isclose(s["stick_x"][after], 0.7))
-    assert np.linalg.norm(s["ee"][after[-1]] - s["ee"][after[0]]) > 0.05  # and moved again
+    assert stale.sum() <= 2, stale.sum()  # the page away holds the clock: no trial time passes stale
+    (pause,) = events_of(server, enrolled["id"], "pause")
+    (resume,) = events_of(server, enrolled["id"], "resume")
+    assert pause["reason"] == resume["reason"] == "page" and not pause["page"]["connected"]
+    assert 2.4 < resume["paused_s"] < 3.8, resume
+    # the samples go on where the clock stopped: the trial time has no gap, the arm did not
+    # move while the clock was held, and it moved again with the returned page's stick
+    at = int(np.searchsorted(s["t"], pause["t"]))
+    assert np.all(np.diff(s["t"]) < 0.05)
+    assert np.linalg.norm(s["ee"][at] - s["ee"][at - 1]) < 0.005
+    assert np.all(np.isclose(s["stick_x"][at + 30:], 0.7))
+    assert np.linalg.norm(s["ee"][-1] - s["ee"][at]) > 0.05
+    trial = trial_of(server, enrolled["id"])
+    assert trial.duration_s == pytest.approx(TRIAL_S, abs=0.1)  # active time, not wall time
+    assert trial.paused_s == pytest.approx(resume["paused_s"], abs=0.05)
 
 
 def test_two_tabs_on_one_link_only_the_newest_controls(running):

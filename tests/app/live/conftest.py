@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 import pytest
 
+from app.live.errors import SessionClosedError
 from app.pilot.page_input import FrameClock
 
 
@@ -96,8 +97,11 @@ class StickFeeder:
     def _run(self) -> None:
         clock = FrameClock(1.0 / self.period)  # absolute deadlines, as a display's frames
         while not self._stop.is_set():
-            self.replies += self.channel.receive(input_frame(next(self._seq), self.stick(clock.elapsed()),
-                                                             **self.buttons))
+            try:
+                self.replies += self.channel.receive(input_frame(next(self._seq), self.stick(clock.elapsed()),
+                                                                 **self.buttons))
+            except SessionClosedError:  # the connection closed: a page whose socket is gone sends nothing
+                return
             self._stop.wait(clock.wait_s())
 
     def __enter__(self) -> StickFeeder:

@@ -122,9 +122,9 @@ def test_missing_and_unknown_fields(fields, code, text):
 
 
 @pytest.mark.parametrize("raw, text", [
-    ('{"type": "jump"}', "type must be one of input, ping, visibility; got 'jump'"),
-    ('{"seq": 1}', "type must be one of input, ping, visibility; got missing"),
-    ('{"type": 3}', "type must be one of input, ping, visibility; got 3"),
+    ('{"type": "jump"}', "type must be one of input, ping, visibility, page; got 'jump'"),
+    ('{"seq": 1}', "type must be one of input, ping, visibility, page; got missing"),
+    ('{"type": 3}', "type must be one of input, ping, visibility, page; got 3"),
 ])
 def test_unknown_types(raw, text):
     error = refused(raw)

@@ -65,7 +65,7 @@ def test_start_resets_the_scene_and_starts_the_server_clock(rt, live):
     assert status["running"] and not status["paused"] and status["mode"] == "translate XY"
     assert 19.9 < status["t_left"] <= 20.0
     assert status["subtasks"] == {"grab": None, "pour": None, "dispose": None}
-    assert log.of("trial_start") == [{"trial_id": 1, "duration_s": 20.0}]
+    assert log.of("trial_start") == [{"trial_id": 1, "duration_s": 20.0, "waits_for_page": False}]
     assert rt.world.time < 0.1  # the scene was reset within a control step
     assert rt.status_message()["type"] == "status"
 

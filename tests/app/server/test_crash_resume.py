@@ -10,6 +10,7 @@ from websockets.sync.client import connect
 
 from app import storage
 from app.db import Database
+from app.pilot.page_input import page_frame
 from app.pilot.participant import ScriptedParticipant
 from tests.app.server.conftest import ServerProcess
 from tests.app.server.test_study_e2e import enrol
@@ -20,6 +21,7 @@ pytestmark = pytest.mark.slow
 def push_stick_then_kill(server, token: str, seconds: float) -> None:
     """Stick input for ``seconds``, then SIGKILL of the server with the socket still open."""
     ws = connect(server.url.replace("http", "ws") + f"/ws/session/{token}", open_timeout=30)
+    ws.send(page_frame())  # a page that shows the view and has a pad: the trial's clock runs
     t0, seq = time.monotonic(), 0
     while time.monotonic() - t0 < seconds:
         ws.send(json.dumps({"type": "input", "seq": seq, "t": seq * 16.7, "axes": [0.7, 0.2],

@@ -9,6 +9,7 @@ import time
 import numpy as np
 import pytest
 
+from app.pilot.page_input import page_frame
 from tests.app.server.test_access import app_client, enrol, login  # noqa: F401 (fixture)
 
 pytestmark = pytest.mark.slow
@@ -40,6 +41,7 @@ def test_hostile_frames_are_refused_and_the_robot_stays_still(app_client):  # no
     token = participant["token"]
     client.post(f"/api/p/{token}/consent")
     with client.websocket_connect(f"/ws/session/{token}") as ws:
+        ws.send_text(page_frame())  # the page shows the view and has a pad: the clock runs
         state = client.post(f"/api/p/{token}/trials/c1.trial1/start").json()
         assert state["running"]
         runtime = app.state.ctx.live.existing(participant["id"])
