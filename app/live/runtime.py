@@ -19,6 +19,7 @@ label; the viser page has no GUI and node names from the model's bodies.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import queue
 import threading
@@ -274,8 +275,10 @@ class SessionRuntime(LiveSession):
             self._rtt, self._used_arrival = snap.rtt_ms, snap.received_at
             self._input_errors(snap, now)
             trial = self._trial
+            if trial is not None and self._gate(trial, snap, now):
+                # the press that woke the page (a pad is seen only after one) is not a command
+                snap = dataclasses.replace(snap, presses=dict.fromkeys(snap.presses, 0))
             if trial is not None:
-                self._gate(trial, snap, now)
                 if not trial.clock.paused and trial.clock.elapsed(now) >= trial.clock.duration_s:
                     self._end("completed", now)
             for kind, payload in self.page_health.page(snap.page, now, running=self._trial is not None):
@@ -339,23 +342,26 @@ class SessionRuntime(LiveSession):
         else:
             raise TrialError(f"unknown command {kind!r}")
 
-    def _gate(self, trial: Trial, snap: InputSnapshot, now: float) -> None:
+    def _gate(self, trial: Trial, snap: InputSnapshot, now: float) -> bool:
         """The page decides when the clock runs (see :class:`ClockPolicy`): start a waiting
-        clock once the page is ready; hold it (reason ``page``) while the page is away."""
+        clock once the page is ready; hold it (reason ``page``) while the page is away.
+        True when the clock started or went on in this tick."""
         clock, policy = trial.clock, trial.policy
         ready = policy.page_ready(snap.page, snap.hidden)
         if not clock.started:
-            if ready or not policy.wait_for_page:
+            if ready:
                 clock.begin(now)
                 self._emit("clock_start", {"waited_s": round(clock.waited_s, 4)})
-            return
+            return ready
         if not policy.pause_when_page_away:
-            return
+            return False
         if not ready and clock.hold("page", now):
             self._emit("pause", {"t": round(clock.elapsed(now), 4), "reason": "page", "page": page_state(snap)})
         elif ready and clock.release("page", now):
             self._emit("resume", {"t": round(clock.elapsed(now), 4), "reason": "page",
                                   "paused_s": round(clock.paused_s(now), 4)})
+            return not clock.paused
+        return False
 
     def _step(self, trial: Trial, snap: InputSnapshot, now: float) -> None:
         world, t = self.world, trial.clock.elapsed(now)

@@ -1,7 +1,10 @@
 """Browser tests: Playwright (sync API) driving Debian's chromium against a real server.
 
 - ``server``: one ``teleop-study serve`` process (short protocol, SQLite) for the session;
-  each test enrols its own participants;
+  each test enrols its own participants; its first study keeps the protocol's clock rules
+  (a trial's clock waits for the 3-D view and a controller), and ``viewless_study`` is a
+  second study whose clock needs only a controller, as a lab's whose participants watch a
+  real robot: the tests that leave the slow software-WebGL view out enrol there;
 - ``browser``: headless /usr/bin/chromium (``--no-sandbox``), never a downloaded browser;
 - ``VIRTUAL_GAMEPAD``: an init script that replaces ``navigator.getGamepads`` with a pad
   the test drives (``window.__pad.set({axes: [x, y], buttons: {0: true}})``); like a
@@ -98,12 +101,31 @@ def artifacts() -> Path:
     return ARTIFACTS
 
 
-def enrol(server: ServerProcess, code: str | None = None) -> dict:
-    """Enrol a participant in the first study: {id, code, link, token, condition_order}."""
+VIEWLESS_STUDY = "browser tests without the 3-D view"
+
+
+@pytest.fixture(scope="session")
+def viewless_study(server) -> int:
+    """The id of a study of the short protocol whose trials' clock needs no 3-D view."""
+    from tests.app.faults.conftest import protocol_file
+
+    text = protocol_file(server.workdir, None, "viewless", page_needs=("input",)).read_text()
     admin = server.admin()
     try:
-        study = admin.get("/api/admin/studies").json()[0]
-        r = admin.post(f"/api/admin/studies/{study['id']}/participants", json={"code": code} if code else {})
+        r = admin.post("/api/admin/studies", json={"name": VIEWLESS_STUDY, "protocol_yaml": text})
+    finally:
+        admin.close()
+    assert r.status_code == 201, r.text
+    return r.json()["id"]
+
+
+def enrol(server: ServerProcess, code: str | None = None, study_id: int | None = None) -> dict:
+    """Enrol a participant in ``study_id`` (default: the first study): {id, code, link, token,
+    condition_order}."""
+    admin = server.admin()
+    try:
+        study_id = study_id if study_id is not None else admin.get("/api/admin/studies").json()[0]["id"]
+        r = admin.post(f"/api/admin/studies/{study_id}/participants", json={"code": code} if code else {})
     finally:
         admin.close()
     assert r.status_code == 201, r.text
@@ -116,9 +138,25 @@ def no_view(page) -> None:
     page.route("**/viser/**", lambda route: route.abort())
 
 
+def wake_pad(page) -> None:
+    """Press and let go of a button of the virtual pad, as a participant does when the page
+    asks for it (a browser reports a pad only after a press on the page)."""
+    page.evaluate("window.__pad.set({buttons: {0: true}})")
+    page.wait_for_timeout(100)
+    page.evaluate("window.__pad.set({buttons: {0: false}})")
+
+
+def clock_runs(page, timeout_ms: float = 20_000) -> None:
+    """Wait until the trial screen's clock runs (nothing holds it: the note is hidden)."""
+    page.wait_for_function("() => { const n = document.querySelector('#clock-note'); "
+                           "return n !== null && n.hidden && document.querySelector('#connection.open'); }",
+                           timeout=timeout_ms)
+
+
 def open_first_trial(context, link: str):
-    """A new page of ``context`` on a participant's link, through consent and the controller
-    check to the first trial, running, its session socket open (the 3-D view left out)."""
+    """A new page of ``context`` on a participant's link (of ``viewless_study``), through
+    consent and the controller check to the first trial, its session socket open, the pad
+    woken and the trial's clock running (the 3-D view left out)."""
     page = context.new_page()
     no_view(page)
     page.goto(link)
@@ -127,6 +165,8 @@ def open_first_trial(context, link: str):
     page.get_by_role("button", name="The controls work — continue").click()
     page.click("#start-trial")
     page.wait_for_selector("#connection.open")
+    wake_pad(page)
+    clock_runs(page)
     return page
 
 

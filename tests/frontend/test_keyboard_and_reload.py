@@ -33,8 +33,17 @@ def samples_of(server, participant_id: int):
         db.dispose()
 
 
-def test_the_keyboard_alone_runs_a_trial(server, browser, artifacts):
-    enrolled = enrol(server)
+def events_of(server, participant_id: int, kind: str):
+    db = Database(server.database_url)
+    try:
+        with db.session() as s:
+            return storage.list_events(s, participant_id=participant_id, kind=kind)
+    finally:
+        db.dispose()
+
+
+def test_the_keyboard_alone_runs_a_trial(server, viewless_study, browser, artifacts):
+    enrolled = enrol(server, study_id=viewless_study)
     ctx = participant_context(browser)
     page = ctx.new_page()
     no_view(page)
@@ -77,14 +86,20 @@ def test_the_keyboard_alone_runs_a_trial(server, browser, artifacts):
     page.keyboard.press("KeyR")
     page.keyboard.press("Space")
     page.wait_for_timeout(900)
-    # the page is hidden (another tab, a minimised window): the robot stops though keys are held
+    # the page is hidden (another tab, a minimised window): the robot and the clock stop though
+    # keys are held, and go on when the page is back
     page.evaluate("""() => {
         Object.defineProperty(document, 'visibilityState', {configurable: true, get: () => 'hidden'});
         document.dispatchEvent(new Event('visibilitychange'));
     }""")
-    page.wait_for_selector("#start-trial", timeout=30_000)
+    page.wait_for_timeout(1500)
     page.keyboard.up("KeyW")
     page.keyboard.up("KeyD")
+    page.evaluate("""() => {
+        Object.defineProperty(document, 'visibilityState', {configurable: true, get: () => 'visible'});
+        document.dispatchEvent(new Event('visibilitychange'));
+    }""")
+    page.wait_for_selector("#start-trial", timeout=30_000)
     assert "That trial is over" in page.inner_text("main")
     ctx.close()
 
@@ -103,12 +118,17 @@ def test_the_keyboard_alone_runs_a_trial(server, browser, artifacts):
         assert r["stick_x"] == pytest.approx(DIAGONAL, abs=1e-3) and r["stick_y"] == pytest.approx(DIAGONAL, abs=1e-3)
     last = pushed[-1]
     assert rows[-1]["t"] - last["t"] > 0.5, "the stick kept moving the robot after the page was hidden"
+    pauses = [e.payload for e in events_of(server, enrolled["id"], "pause")]
+    resumes = [e.payload for e in events_of(server, enrolled["id"], "resume")]
+    assert [p["page"]["hidden"] for p in pauses] == [True] and len(resumes) == 1
+    assert 1.3 < resumes[0]["paused_s"] < 3.0 and trial.paused_s == pytest.approx(resumes[0]["paused_s"], abs=0.05)
+    assert trial.duration_s == pytest.approx(4.0, abs=0.1)  # the clock's active time
     moved = sum((pushed[-1][f"ee_{a}"] - rows[0][f"ee_{a}"]) ** 2 for a in "xyz") ** 0.5
     assert moved > 0.01
 
 
-def test_a_reload_mid_trial_and_mid_questionnaire_comes_back(server, browser, artifacts):
-    enrolled = enrol(server)
+def test_a_reload_mid_trial_and_mid_questionnaire_comes_back(server, viewless_study, browser, artifacts):
+    enrolled = enrol(server, study_id=viewless_study)
     ctx = participant_context(browser)
     page = open_first_trial(ctx, enrolled["link"])
 

@@ -79,7 +79,7 @@ def test_the_dashboard_warns_of_a_database_outage_and_a_trial_ending_in_it_is_ke
 
 def test_an_older_tab_is_told_that_a_newer_one_controls_the_robot(browser, tmp_path, artifacts):
     server = ServerProcess(f"sqlite:///{tmp_path / 'tabs.db'}", tmp_path,
-                           protocol=str(protocol_file(tmp_path, 60.0))).start()
+                           protocol=str(protocol_file(tmp_path, 60.0, page_needs=("input",)))).start()
     ctx = participant_context(browser)
     try:
         enrolled = enrol(server)

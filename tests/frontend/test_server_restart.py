@@ -8,6 +8,7 @@ import pytest
 
 from app import storage
 from app.db import Database
+from tests.app.faults.conftest import protocol_file
 from tests.app.server.conftest import ServerProcess
 from tests.frontend.conftest import enrol, open_first_trial, participant_context
 
@@ -15,7 +16,8 @@ pytestmark = pytest.mark.slow
 
 
 def test_the_page_comes_back_after_a_server_restart(browser, tmp_path, artifacts):
-    server = ServerProcess(f"sqlite:///{tmp_path / 'study.db'}", tmp_path, protocol="short").start()
+    protocol = str(protocol_file(tmp_path, None, page_needs=("input",)))  # the view is left out
+    server = ServerProcess(f"sqlite:///{tmp_path / 'study.db'}", tmp_path, protocol=protocol).start()
     enrolled = enrol(server)
     ctx = participant_context(browser)
     page = open_first_trial(ctx, enrolled["link"])
@@ -25,7 +27,7 @@ def test_the_page_comes_back_after_a_server_restart(browser, tmp_path, artifacts
     server.kill()
     page.wait_for_selector("#connection:not(.open)", timeout=15_000)  # the page shows the loss
     page.keyboard.up("ArrowUp")
-    restarted = ServerProcess(server.database_url, tmp_path, protocol="short")
+    restarted = ServerProcess(server.database_url, tmp_path, protocol=protocol)
     restarted.port, restarted.url = server.port, server.url  # the same link
     restarted.start()
     try:

@@ -2,7 +2,8 @@
 //   stick: arrow keys or W A S D (up = +y, right = +x; a diagonal is scaled to length 1)
 //   gripper: Space or G     mode: M     reset: R
 // Keys are only taken while `enabled` (the trial screen and the controller check); then the
-// page does not scroll with them. A key held when the window loses focus is let go.
+// page does not scroll with them. A key held when the window loses focus is let go. `used`
+// says a control key was pressed on this page (the keyboard is then a working controller).
 
 const STICK = {
   ArrowUp: [0, 1], KeyW: [0, 1], ArrowDown: [0, -1], KeyS: [0, -1],
@@ -23,6 +24,7 @@ function typing(target) {
 export class KeyboardInput {
   constructor() {
     this.enabled = false;
+    this.used = false;
     this.held = new Set();
     this.edges = { gripper: 0, mode: 0, reset: 0 };
     this.windows = new Set();
@@ -50,10 +52,12 @@ export class KeyboardInput {
     const code = e.code;
     if (code in STICK) {
       this.held.add(code);
+      this.used = true;
       e.preventDefault();
     } else if (code in BUTTON_KEYS) {
       if (!e.repeat) this.edges[BUTTON_KEYS[code]] += 1;
       this.held.add(code);
+      this.used = true;
       e.preventDefault();
     }
   }

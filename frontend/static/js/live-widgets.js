@@ -1,6 +1,6 @@
 // Pieces of a live session's screen, shared by the participant's trial screen and the
-// experimenter's recording page: the 3-D view in a frame, the subtasks done, the connection
-// with its latency, and the loop that sends the input every animation frame.
+// experimenter's recording page: the subtasks done and the connection with its latency (the
+// 3-D view is live-view.js, the input loop input-pump.js).
 
 import { h } from "./dom.js";
 
@@ -16,27 +16,6 @@ const CONNECTION = {
   reconnecting: "Connection lost — the robot is stopped. Reconnecting…",
   closed: "Not connected",
 };
-
-/**
- * The live 3-D view (a viser page) in a frame: {element, show(path)}. Keys typed while the
- * frame has the focus still reach `controls` (same origin).
- */
-export function liveView(controls, title = "Live 3-D view of the robot and the table") {
-  const element = h("div", { class: "view-frame" }, h("div", { class: "view-placeholder" }, "Loading the 3-D view…"));
-  let frame = null;
-  return {
-    element,
-    get frame() { return frame; },
-    show(path) {
-      if (!path || frame) return;
-      frame = h("iframe", { src: path, title, allow: "gamepad" });
-      frame.addEventListener("load", () => {
-        try { controls.keyboard.attach(frame.contentWindow); } catch (err) { /* not reachable */ }
-      });
-      element.replaceChildren(frame);
-    },
-  };
-}
 
 /**
  * The subtasks as a list (ul#subtasks, one li[data-subtask] each): {element, update(subtasks)}
@@ -85,17 +64,4 @@ export function connectionLine(socket) {
       if (text.textContent !== words) text.textContent = words;
     },
   };
-}
-
-/**
- * Send `controls`' reading to `socket` every animation frame (`filter(input)` may change it
- * first); returns a function that stops it.
- */
-export function sendEveryFrame(controls, socket, filter = (input) => input) {
-  let raf = requestAnimationFrame(function tick() {
-    const input = filter(controls.read());
-    if (socket) socket.sendInput(input.axes, input.edges);
-    raf = requestAnimationFrame(tick);
-  });
-  return () => cancelAnimationFrame(raf);
 }

@@ -2,11 +2,16 @@
 // truth: the page asks it where the participant is (at load, after every step, when the
 // connection comes back, and every few seconds), and shows the screen for that step. A
 // reload, a closed tab or a server restart therefore brings the participant back to where
-// they were.
+// they were. The 3-D view lives beside the screens (#stage), opened once per live session and
+// kept across trials: a screen that shows it says so (`view: "trial" | "between"`), so that a
+// new trial never loads the scene again.
 
 import { ApiError, OfflineError, participantApi } from "./api.js";
 import { Controls } from "./controls.js";
 import { SessionSocket } from "./session-socket.js";
+import { LiveView } from "./live-view.js";
+import { KEY_NAMES } from "./keyboard.js";
+import { BUTTONS } from "./gamepad.js";
 import { h, replace, focusHeading, announce } from "./dom.js";
 import * as consent from "./screens/consent.js";
 import * as check from "./screens/check.js";
@@ -26,6 +31,11 @@ class App {
     this.api = participantApi(token);
     this.controls = new Controls();
     this.main = document.getElementById("main");
+    this.layout = document.getElementById("layout");
+    this.stage = document.getElementById("stage");
+    this.view = new LiveView(this.controls);
+    this.stage.append(this.view.element,
+      h("p", { class: "muted" }, `Move with the stick or the ${KEY_NAMES.stick}. Gripper: button ${BUTTONS.gripper.names} or ${KEY_NAMES.gripper}. Reset: button ${BUTTONS.reset.names} or ${KEY_NAMES.reset}.`));
     this.state = null;
     this.screen = null;
     this.screenKey = null;
@@ -86,6 +96,7 @@ class App {
 
   show(key, screen, options = {}) {
     if (key === this.screenKey && this.screen) {
+      this.showStage(screen.view);
       if (this.screen.update) this.screen.update(this.state);
       return;
     }
@@ -93,12 +104,22 @@ class App {
     this.controls.enabled = false;
     this.screenKey = key;
     replace(this.main);
-    this.main.classList.toggle("wide", key.startsWith("trial:"));
+    this.showStage(screen.view);
     this.screen = screen.show(this.main, this, options) || {};
     const flash = this.flash;
     this.flash = null;
     if (flash) this.main.prepend(h("p", { class: "success", role: "status" }, flash));
     focusHeading(this.main);
+  }
+
+  /** The 3-D view beside the screen (`kind` "trial" or "between"), or not (undefined). The
+   * frame is opened only where it is seen, and kept (hidden) once open. */
+  showStage(kind) {
+    const on = Boolean(kind);
+    this.layout.classList.toggle("with-view", on);
+    this.layout.classList.toggle("roomy", kind === "between");
+    this.stage.hidden = !on;
+    if (on && this.state && this.state.view) this.view.show(this.state.view);
   }
 
   /** A step was taken: show what the server says comes next. */

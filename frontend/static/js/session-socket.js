@@ -1,10 +1,11 @@
 // The participant's live connection: WebSocket /ws/session/{token} (see app/live/input.py);
 // the experimenter's recording page uses the same protocol on its own path (/ws/demo/{key}).
 //
-// Sends an input message per call of sendInput (the trial screen calls it every animation
-// frame): {"type": "input", seq, t, axes [x, y], buttons {gripper, reset, mode}} where the
-// buttons are PRESS COUNTERS since this connection opened (they restart at 0 on every new
-// connection). Pings once a second and reports the round trip it measured; tells the server
+// Sends an input message per call of sendInput (the input pump calls it 60 times a second,
+// see input-pump.js): {"type": "input", seq, t, axes [x, y], buttons {gripper, reset, mode}}
+// where the buttons are PRESS COUNTERS since this connection opened (they restart at 0 on
+// every new connection); and the page's report of itself per call of sendPage: {"type":
+// "page", view, input, render_fps}. Pings once a second and reports the round trip it measured; tells the server
 // when the page is hidden (the robot stops). Reconnects by itself after a drop, with a
 // growing pause (0.5 s up to 5 s); a connection that stays silent for 3 s counts as dropped.
 // Events: "change" (state: connecting | open | reconnecting | closed), "status" (detail: the
@@ -151,6 +152,13 @@ export class SessionSocket extends EventTarget {
     const clamp = (v) => Math.max(-1, Math.min(1, Number.isFinite(v) ? v : 0));
     return this.send({ type: "input", seq: this.seq++, t: performance.now(),
                        axes: [clamp(axes[0]), clamp(axes[1])], buttons: { ...this.counts } });
+  }
+
+  /** Say what the page can use: {view: bool, input: "gamepad" | "keyboard" | "none", render_fps}. */
+  sendPage(report) {
+    if (this.state !== "open") return false;
+    const fps = Number.isFinite(report.render_fps) ? Math.min(1000, Math.max(0, report.render_fps)) : null;
+    return this.send({ type: "page", view: Boolean(report.view), input: report.input, render_fps: fps });
   }
 
   clearTimers() {

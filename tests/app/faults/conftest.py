@@ -17,10 +17,14 @@ from app.pilot.page_input import BUTTONS, FrameClock, input_frame, page_frame, w
 from app.startup import protocol_text
 
 
-def protocol_file(folder: Path, trial_s: float, name: str = "faults") -> Path:
-    """The short protocol with one training trial of ``trial_s`` [s] per condition."""
+def protocol_file(folder: Path, trial_s: float | None, name: str = "faults",
+                  page_needs: tuple[str, ...] = ("view", "input")) -> Path:
+    """The short protocol with one training trial of ``trial_s`` [s] per condition (None:
+    its own trials), whose trials' clock waits for a page with ``page_needs``."""
     data = yaml.safe_load(protocol_text("short")[1])
-    data["name"], data["trials"] = name, [{"kind": "training", "duration_s": float(trial_s)}]
+    data["name"], data["clock"] = name, {"page_needs": list(page_needs)}
+    if trial_s is not None:
+        data["trials"] = [{"kind": "training", "duration_s": float(trial_s)}]
     path = folder / f"{name}.yaml"
     path.write_text(yaml.safe_dump(data, sort_keys=False))
     return path

@@ -201,3 +201,24 @@ def load_protocol_text(name: str) -> str:
     from app.startup import protocol_text
 
     return protocol_text(name)[1]
+
+
+def test_the_press_that_wakes_a_pad_is_not_a_command(rt, live):
+    """A browser reports a pad only after a press: that press, arriving with the page's
+    report that makes it ready, starts the clock and does not toggle the gripper."""
+    from tests.app.live.conftest import input_frame
+
+    channel = rt.open_input()
+    channel.receive(page(kind="none"))
+    rt.start_trial(6, 20.0, Condition.mode_switching(), FAIR).result(2)
+    time.sleep(0.2)
+    channel.receive(input_frame(1, (0.0, 0.0), gripper=0))
+    time.sleep(0.1)
+    channel.receive(input_frame(2, (0.0, 0.0), gripper=1))  # the press ...
+    channel.receive(page())  # ... and the report it makes, in one tick
+    wait_until(lambda: rt.status()["clock"] == "running", 2, "the clock to start")
+    time.sleep(0.2)
+    assert not rt.world.gripper_closed
+    channel.receive(input_frame(3, (0.0, 0.0), gripper=2))  # a press once the clock runs counts
+    wait_until(lambda: rt.world.gripper_closed, 2, "the gripper to close")
+    channel.close()

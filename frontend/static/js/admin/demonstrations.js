@@ -8,7 +8,9 @@ import { Controls } from "../controls.js";
 import { SessionSocket } from "../session-socket.js";
 import { BUTTONS } from "../gamepad.js";
 import { KEY_NAMES } from "../keyboard.js";
-import { SUBTASKS, connectionLine, liveView, sendEveryFrame, subtaskList } from "../live-widgets.js";
+import { SUBTASKS, connectionLine, subtaskList } from "../live-widgets.js";
+import { LiveView } from "../live-view.js";
+import { startInputPump } from "../input-pump.js";
 import { adminApi, startPage } from "./common.js";
 import { MapsTraining } from "./maps-training.js";
 
@@ -39,7 +41,7 @@ class Recorder {
   open(status) {
     if (this.socket) return;
     const c = this.controls;
-    this.view = liveView(c, "Live 3-D view of the recording session");
+    this.view = new LiveView(c, "Live 3-D view of the recording session");
     this.subtasks = subtaskList();
     this.socket = new SessionSocket({ path: `/ws/demo/${encodeURIComponent(status.key)}` });
     this.connection = connectionLine(this.socket);
@@ -81,11 +83,11 @@ class Recorder {
     this.socket.addEventListener("ended", () => showError("The recording session refused the connection: log in again, or reload the page."));
     this.socket.start();
     setInterval(() => this.connection.update(), 1000);
-    // input every animation frame; a reset would put a jump into the recording: it is not sent
-    sendEveryFrame(c, this.socket, (input) => {
+    // input 60 times a second; a reset would put a jump into the recording: it is not sent
+    startInputPump(c, this.socket, this.view, { filter: (input) => {
       this.showPad(input.pad);
       return { ...input, edges: { ...input.edges, reset: 0 } };
-    });
+    } });
     this.setRecording(Boolean(status.live && status.live.running));
   }
 

@@ -1,18 +1,23 @@
 // Live sessions, refreshed every second: state, condition, trial, time left, resets,
-// subtasks, latency and loop rate; trial controls; a second 3-D view of a scene.
+// subtasks, latency, the participant's page (its view's render rate and the share of stale
+// input, flagged when a slow page would spoil the trial) and loop rate; trial controls; a
+// second 3-D view of a scene.
 
 import { h, replace } from "../dom.js";
 import { adminApi, startPage, seconds, subtasksText } from "./common.js";
 import { trialControls } from "./trial-control.js";
 
-const COLUMNS = ["Participant", "State", "Condition", "Trial", "Time left", "Resets", "Subtasks", "Latency", "Loop", "Actions"];
+const COLUMNS = ["Participant", "State", "Condition", "Trial", "Time left", "Resets", "Subtasks", "Latency", "Page", "Loop", "Actions"];
+const PAGE_COLUMN = COLUMNS.indexOf("Page");
+const CLOCK_TEXT = { waiting: "waiting for the participant's view and controller",
+                     page_away: "paused: the participant's view or controller is gone" };
 const rows = new Map();
 let tbody = null;
 let viewing = null;
 
 function stateText(s) {
   if (s.session_status !== "active") return s.session_status;
-  if (s.running) return s.paused ? "trial paused" : "trial running";
+  if (s.running) return s.paused ? "trial paused" : CLOCK_TEXT[s.clock] || "trial running";
   return s.kind === "trial" ? "waiting to start" : s.kind || "–";
 }
 
@@ -35,6 +40,16 @@ function closeView() {
   replace(document.getElementById("second-view"));
 }
 
+/** The page's render rate and stale input share, and whether either is past its limit. */
+function pageText(stats) {
+  if (!stats || stats.page_input === undefined || stats.page_input === null) return ["no page", false];
+  const fps = stats.render_fps === null ? "view –" : `view ${Number(stats.render_fps).toFixed(0)} fps`;
+  const stale = stats.stale_share === null ? "" : `, stale input ${(100 * stats.stale_share).toFixed(1)}%`;
+  const input = stats.page_input === "none" ? ", no controller" : `, ${stats.page_input}`;
+  const warned = (stats.page_warnings || []).length > 0;
+  return [`${warned ? "⚠ " : ""}${fps}${stale}${input}`, warned];
+}
+
 function row(s) {
   const cells = COLUMNS.slice(0, -1).map(() => h("td", {}));
   cells[0].append(h("a", { href: `/admin/participants/${s.participant_id}` }, s.code));
@@ -51,7 +66,10 @@ function update(r, s) {
   const values = [null, stateText(s), s.condition_id ? `${s.condition_id} (${s.label})` : "–", trialText(s),
     s.running ? seconds(s.t_left) : "–", s.resets === null || s.resets === undefined ? "–" : String(s.resets),
     subtasksText(s.subtasks), s.latency_ms === null || s.latency_ms === undefined ? "–" : `${Math.round(s.latency_ms)} ms`,
-    s.stats && s.stats.rate_hz ? `${Number(s.stats.rate_hz).toFixed(0)} Hz` : "–"];
+    null, s.stats && s.stats.rate_hz ? `${Number(s.stats.rate_hz).toFixed(0)} Hz` : "–"];
+  const [page, warned] = pageText(s.stats);
+  values[PAGE_COLUMN] = page;
+  r.cells[PAGE_COLUMN].classList.toggle("warn", warned);
   values.forEach((v, i) => { if (v !== null && r.cells[i].textContent !== v) r.cells[i].textContent = v; });
   r.controls.update(s);
 }

@@ -1,9 +1,11 @@
 // Between trials and conditions: what comes next in plain words (the server's), the
-// condition's label only, and Start. The live connection opens here already, so the
-// scene is ready when the trial starts.
+// condition's label only, and Start. The live connection and the 3-D view open here
+// already, so the scene is on the screen when the trial starts.
 
 import { h } from "../dom.js";
 import { controlsTable } from "../help.js";
+
+export const view = "between"; // the 3-D view shows beside it: it is loaded before the trial starts
 
 export function show(root, app) {
   const state = app.state;

@@ -1,13 +1,35 @@
-// The trial screen: the live 3-D view (the session's viser page in a frame), the time left,
-// the mode under mode switching, the subtasks done, Reset, and the connection with its
-// latency. Input goes to the server every animation frame. When the page is hidden the
-// browser stops animation frames and the socket tells the server (the robot stops); when
-// the connection drops the server centres the stick, and the socket reconnects by itself.
+// The trial screen, beside the live 3-D view (the app's, kept across trials): the time left,
+// what the clock waits for, the mode under mode switching, the subtasks done, Reset, and the
+// connection with its latency. Input goes to the server 60 times a second on the page's own
+// timer (input-pump.js), with the page's report of itself: the server's clock starts once
+// the view shows the scene and a controller works, and pauses while either is gone, the page
+// is hidden or the connection is lost (the protocol's clock rules). When the connection drops
+// the server centres the stick, and the socket reconnects by itself.
 
 import { h, announce, clock } from "../dom.js";
 import { KEY_NAMES } from "../keyboard.js";
 import { BUTTONS } from "../gamepad.js";
-import { connectionLine, liveView, sendEveryFrame, subtaskList } from "../live-widgets.js";
+import { connectionLine, subtaskList } from "../live-widgets.js";
+import { startInputPump } from "../input-pump.js";
+
+const ENDED = {
+  completed: "That trial is over.",
+  aborted: "The experimenter stopped that trial. It will be repeated: you will do it again from the start.",
+};
+
+/** What the clock waits for, in words, from the server's clock state and the page's report. */
+function clockWords(clockState, report) {
+  if (clockState !== "waiting" && clockState !== "page_away") return null;
+  const missing = [];
+  if (!report.view) missing.push("the 3-D view is still loading");
+  if (report.input === "none") missing.push("no controller is working yet: press any button on your controller, or use the keys");
+  const what = missing.length ? ` (${missing.join("; ")})` : "";
+  return clockState === "waiting"
+    ? `The timer starts as soon as you can see the robot and your controller works${what}.`
+    : `Paused: the timer waits until you can see the robot and your controller works${what}.`;
+}
+
+export const view = "trial";
 
 export function show(root, app) {
   const state = app.state;
@@ -17,7 +39,6 @@ export function show(root, app) {
   const socket = app.socket;
   const kind = step.trial_kind === "training" ? "practice" : "test";
 
-  const view = liveView(controls);
   const timeLeft = h("p", { class: "time-left", id: "time-left" }, clock(step.duration_s));
   const modeValue = h("span", { class: "mode-now", id: "mode-now" }, "");
   const modeBox = h("div", { class: "card", id: "mode-box", hidden: true },
@@ -29,6 +50,9 @@ export function show(root, app) {
   const subtasks = subtaskList();
   const connection = connectionLine(socket);
   const paused = h("p", { class: "paused-banner", role: "status", hidden: true }, "Paused by the experimenter: the robot and the timer wait.");
+  const clockNote = h("p", { class: "clock-note", id: "clock-note", role: "status", hidden: true });
+  const padPrompt = h("p", { class: "pad-prompt", id: "pad-prompt", role: "alert", hidden: true },
+    `No controller seen: press any button on your controller. The keys work too (${KEY_NAMES.stick}).`);
   const reset = h("button", { type: "button", class: "big danger", id: "reset-robot",
                               onclick: () => controls.press("reset") }, "Reset the robot");
   const gripper = h("button", { type: "button", class: "secondary", onclick: () => controls.press("gripper") },
@@ -36,20 +60,31 @@ export function show(root, app) {
 
   root.append(
     h("h1", { class: "trial-title" }, `${kind[0].toUpperCase()}${kind.slice(1)} trial ${step.trial_index} of ${step.trials_in_condition}`),
-    h("div", { class: "trial-layout" },
-      h("section", { "aria-label": "Live view of the robot" }, view.element,
-        h("p", { class: "muted" }, `Move with the stick or the ${KEY_NAMES.stick}. Gripper: button ${BUTTONS.gripper.names} or ${KEY_NAMES.gripper}. Reset: button ${BUTTONS.reset.names} or ${KEY_NAMES.reset}.`)),
-      h("aside", { class: "trial-panel", "aria-label": "Trial status and controls" },
-        h("div", { class: "card" }, h("h2", { class: "card-title" }, "Time left"), timeLeft),
-        paused,
-        modeBox,
-        h("div", { class: "card" }, h("h2", { class: "card-title" }, "Done so far"), subtasks.element),
-        reset,
-        gripper,
-        connection.element)));
+    h("aside", { class: "trial-panel", "aria-label": "Trial status and controls" },
+      h("div", { class: "card" }, h("h2", { class: "card-title" }, "Time left"), timeLeft),
+      clockNote,
+      padPrompt,
+      paused,
+      modeBox,
+      h("div", { class: "card" }, h("h2", { class: "card-title" }, "Done so far"), subtasks.element),
+      reset,
+      gripper,
+      connection.element));
 
-  // the 3-D view: the session's viser page; keys typed while it has the focus still count
-  view.show(state.view);
+  // what the clock waits for, and the prompt for a pad not seen (the keyboard keeps working)
+  let clockState = null;
+  let report = { view: false, input: "none", render_fps: null };
+  function showWaits() {
+    const lost = socket && socket.state !== "open";
+    const words = lost ? "Paused: the connection to the study server is lost. The timer waits; this page reconnects by itself."
+      : clockWords(clockState, report);
+    clockNote.hidden = words === null;
+    if (words !== null && clockNote.textContent !== words) clockNote.textContent = words;
+    const noPad = report.input !== "gamepad";
+    if (padPrompt.hidden !== !noPad) {
+      padPrompt.hidden = !noPad;
+    }
+  }
 
   // status from the server, about ten times a second
   let wasRunning = false;
@@ -59,6 +94,10 @@ export function show(root, app) {
     const s = event.detail;
     if (s.running) {
       wasRunning = true;
+      if (s.clock !== clockState) {
+        clockState = s.clock;
+        showWaits();
+      }
       if (typeof s.t_left === "number") {
         timeLeft.textContent = clock(s.t_left);
         for (const mark of [60, 30, 10]) {
@@ -79,7 +118,8 @@ export function show(root, app) {
     } else if (wasRunning) {
       wasRunning = false;
       timeLeft.textContent = clock(0);
-      app.flash = "That trial is over.";
+      const reason = s.last_end && s.last_end.reason;
+      app.flash = ENDED[reason] || ENDED.completed;
       followEnd();
     }
   }
@@ -92,9 +132,12 @@ export function show(root, app) {
   }
   const screenKey = app.screenKey;
 
-  const onChange = () => connection.update();
+  const onChange = () => {
+    connection.update();
+    showWaits();
+  };
   function onOpen() {
-    if (!view.frame) app.refresh(); // the view's path exists once the live session does
+    if (!app.view.frame) app.refresh(); // the view's path exists once the live session does
   }
   if (socket) {
     socket.addEventListener("status", onStatus);
@@ -104,13 +147,15 @@ export function show(root, app) {
   }
   const latencyTimer = setInterval(onChange, 1000);
 
-  // input, every animation frame
-  const stopSending = sendEveryFrame(controls, socket);
+  // input on the page's own timer, with the page's report of itself
+  const stopSending = startInputPump(controls, socket, app.view, { onReport(now) {
+    if (now.view !== report.view || now.input !== report.input) {
+      report = now;
+      showWaits();
+    }
+  } });
 
   return {
-    update(s) {
-      view.show(s.view);
-    },
     destroy() {
       stopSending();
       clearInterval(latencyTimer);
