@@ -21,7 +21,8 @@ Per run, a fresh participant and browser context, with or without CPU throttling
   WebSockets, over the whole trial), in trial 2.
 
 ``at`` measures a commit instead of this checkout and ``reference`` a second one
-side by side; each runs from a temporary ``git worktree`` (its own ``app``,
+side by side (there is no default reference: today's behaviour, before the page and
+clock changes of issue 14, is ``--reference 8b66873``); each runs from a temporary ``git worktree`` (its own ``app``,
 ``frontend`` and protocol; ``PYTHONPATH`` and the working directory point into the
 worktree, checked with ``import app``), removed afterwards. Runs alternate between
 the trees, so that both see the same machine.
@@ -273,7 +274,12 @@ def run(seconds: float = 30.0, *, first_trial_s: float = 20.0, throttles: tuple[
                 stack.callback(sides[-1].server.stop)
             print(f"bench client: {', '.join(s.tree.label for s in sides)}; trials of {first_trial_s:g} s "
                   f"and {seconds:g} s", flush=True)
-            about = measure(sides, throttles=throttles, repeats=repeats, trial_s=(first_trial_s, seconds))
+            try:
+                about = measure(sides, throttles=throttles, repeats=repeats, trial_s=(first_trial_s, seconds))
+            except Exception:
+                for side in sides:
+                    print(f"--- {side.tree.label}: the end of its server's log\n{side.server.log_tail(60)}", flush=True)
+                raise
             for side in sides:
                 side.server.stop()
                 trials, samples = export(side)
@@ -309,15 +315,18 @@ def print_table(r: dict[str, Any]) -> None:
     print(f"trials of {r['first_trial_s']:g} s and {r['seconds']:g} s, median of {r['repeats']} run(s); "
           f"a scene frame has >= {100 * r['scene_share']:.0f}% of the steady view's draw calls; "
           f"load average {r['machine']['load_average'][0]:.2f} on {r['machine']['cpus']} cpus")
-    names = f"measured: {m['label']}" + (f"; reference: {ref['label']}" if ref else "")
-    print(names + ("" if not m["dirty"] else f" (uncommitted changes in {', '.join(m['dirty'][:6])})"))
+    dirty = f" with uncommitted changes in {', '.join(m['dirty'][:4])}{' ...' * (len(m['dirty']) > 4)}"
+    print(f"measured: {m['label']}{dirty if m['dirty'] else ''}" + (f"; reference: {ref['label']}" if ref else ""))
     width = 11
-    head = f"{'measure':<38s}"
+    head = f"{'CPU throttling':<38s}"
+    sub = f"{'measure':<38s}"
     for rate in m["median"]:
-        cols = ["measured", "reference", "ratio"] if ref else ["value"]
-        head += "  " + "".join(f"{f'CPU {rate} ' + c if i == 0 else c:>{width + (6 if i == 0 else 0)}s}"
-                               for i, c in enumerate(cols))
+        head += "  " + f"{rate + (' (headline)' if rate == 'x4' else ''):>{width + 6 + (2 * width if ref else 0)}s}"
+        sub += "  " + (f"{'measured':>{width + 6}s}{'reference':>{width}s}{'ratio':>{width}s}" if ref
+                       else f"{'':>{width + 6}s}")
     print(head)
+    if ref:
+        print(sub)
     for key, label, digits in METRICS:
         line = f"{label:<38s}"
         for rate, values in m["median"].items():

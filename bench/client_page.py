@@ -179,7 +179,7 @@ def run_trial(page, http: httpx.Client, token: str, inputs: InputCounter, timeou
             break
         if time.monotonic() > deadline:
             raise TimeoutError(f"trial {step_id} did not end within {timeout_s:g} s (running: {seen_running}); "
-                               f"the page says: {page.locator('main').inner_text()[:400]!r}")
+                               f"the page says: {' '.join(page.locator('body').inner_text().split())[-600:]!r}")
     end_ms = time.time() * 1e3
     click_ms = page.evaluate(f"window.__teleopBench.starts[{starts}]")
     flat = page.evaluate(f"window.__teleopBench.frames.slice({n_frames})")
