@@ -49,7 +49,7 @@ import yaml
 from app.live.sinks import FLAG_STALE_INPUT
 from app.pilot.admin import AdminAPI
 from app.pilot.server import LocalServer
-from bench.client_page import SCENE_SHARE, WEBGL_RENDERER, measure_participant
+from bench.client_page import SCENE_SHARE, VIEWPORT, WEBGL_RENDERER, measure_participant
 
 REPO = Path(__file__).resolve().parents[1]
 CHROMIUM = "/usr/bin/chromium"
@@ -229,7 +229,8 @@ def _browser(playwright):
     return playwright.chromium.launch(executable_path=CHROMIUM, headless=True, args=["--no-sandbox"])
 
 
-def measure(sides: list[Side], *, throttles: tuple[float, ...], repeats: int, trial_s: tuple[float, float]) -> dict:
+def measure(sides: list[Side], *, throttles: tuple[float, ...], repeats: int, trial_s: tuple[float, float],
+            viewport: tuple[int, int]) -> dict:
     """Every (repeat, throttle, side) run, alternating the sides; returns the browser's identity."""
     from playwright.sync_api import sync_playwright
 
@@ -248,7 +249,7 @@ def measure(sides: list[Side], *, throttles: tuple[float, ...], repeats: int, tr
                             who = admin.enrol(admin.studies()[0]["id"])
                         print(f"  {side.tree.label}: CPU x{rate:g}, participant {who['code']} ...", flush=True)
                         run = measure_participant(browser, side.server.url, who["link"], who["token"],
-                                                  throttle=rate, trial_s=trial_s)
+                                                  throttle=rate, trial_s=trial_s, viewport=viewport)
                         run["participant"] = who["code"]
                         side.runs.append(run)
                     finally:
@@ -257,7 +258,8 @@ def measure(sides: list[Side], *, throttles: tuple[float, ...], repeats: int, tr
 
 
 def run(seconds: float = 30.0, *, first_trial_s: float = 20.0, throttles: tuple[float, ...] = (1.0, 4.0),
-        repeats: int = 1, at: str | None = None, reference: str | None = None) -> dict[str, Any]:
+        repeats: int = 1, at: str | None = None, reference: str | None = None,
+        viewport: tuple[int, int] = VIEWPORT) -> dict[str, Any]:
     """``teleop-study bench client``: the figures of this checkout (or of commit ``at``), and of
     ``reference`` when given, per CPU throttling rate; prints the table."""
     if seconds <= 0 or first_trial_s <= 0 or repeats < 1 or not throttles or min(throttles) < 1:
@@ -275,7 +277,8 @@ def run(seconds: float = 30.0, *, first_trial_s: float = 20.0, throttles: tuple[
             print(f"bench client: {', '.join(s.tree.label for s in sides)}; trials of {first_trial_s:g} s "
                   f"and {seconds:g} s", flush=True)
             try:
-                about = measure(sides, throttles=throttles, repeats=repeats, trial_s=(first_trial_s, seconds))
+                about = measure(sides, throttles=throttles, repeats=repeats, trial_s=(first_trial_s, seconds),
+                                viewport=viewport)
             except Exception:
                 for side in sides:
                     print(f"--- {side.tree.label}: the end of its server's log\n{side.server.log_tail(60)}", flush=True)
@@ -288,7 +291,7 @@ def run(seconds: float = 30.0, *, first_trial_s: float = 20.0, throttles: tuple[
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     result = {"seconds": seconds, "first_trial_s": first_trial_s, "throttles": list(throttles),
-              "repeats": repeats, "scene_share": SCENE_SHARE, "targets": TARGETS, **about,
+              "repeats": repeats, "viewport": list(viewport), "scene_share": SCENE_SHARE, "targets": TARGETS, **about,
               "machine": {"cpus": os.cpu_count(), "load_average": os.getloadavg()},
               "measured": {**sides[0].tree.to_dict(), "runs": sides[0].runs,
                            "median": summarise(sides[0].runs, throttles)}}
@@ -312,7 +315,8 @@ def _fmt(value: float | None, digits: int) -> str:
 def print_table(r: dict[str, Any]) -> None:
     m, ref = r["measured"], r.get("reference")
     print(f"\nbench client: chromium {r.get('chromium')}, WebGL {r.get('webgl')}")
-    print(f"trials of {r['first_trial_s']:g} s and {r['seconds']:g} s, median of {r['repeats']} run(s); "
+    print(f"trials of {r['first_trial_s']:g} s and {r['seconds']:g} s in a {r['viewport'][0]}x{r['viewport'][1]} "
+          f"window, median of {r['repeats']} run(s); "
           f"a scene frame has >= {100 * r['scene_share']:.0f}% of the steady view's draw calls; "
           f"load average {r['machine']['load_average'][0]:.2f} on {r['machine']['cpus']} cpus")
     dirty = f" with uncommitted changes in {', '.join(m['dirty'][:4])}{' ...' * (len(m['dirty']) > 4)}"

@@ -29,6 +29,7 @@ import numpy as np
 
 SCENE_SHARE = 0.8  # a frame with this share of the steady view's draw calls shows the scene
 CALIBRATION_S = 5.0  # the steady view: the last seconds of the long trial
+VIEWPORT = (1280, 900)  # a participant's laptop screen [CSS px]
 STICK_PERIOD_S, STICK_RADIUS = 8.0, 0.8  # the virtual stick: a slow circle, well outside any deadzone
 
 PAGE_PROBE = """
@@ -221,11 +222,12 @@ def trial_figures(trial: Trial, threshold: float | None) -> dict[str, Any]:
 
 
 def measure_participant(browser, url: str, link: str, token: str, *, throttle: float, trial_s: tuple[float, float],
-                        timeout_s: float = 180.0) -> dict[str, Any]:
+                        viewport: tuple[int, int] = VIEWPORT, timeout_s: float = 180.0) -> dict[str, Any]:
     """A fresh context on the participant's ``link``: through to the first trial, both trials
-    with the view rendering and the stick moving, at CPU throttling ``throttle`` (1: none).
+    with the view rendering and the stick moving, at CPU throttling ``throttle`` (1: none), in a
+    window of ``viewport`` (width, height) [CSS px] (software WebGL's cost grows with the pixels).
     Returns the per-trial figures (the samples are judged later, from the export)."""
-    context = browser.new_context(viewport={"width": 1280, "height": 900})
+    context = browser.new_context(viewport={"width": viewport[0], "height": viewport[1]})
     context.add_init_script(PAGE_PROBE)
     context.set_default_timeout(60_000)
     try:
@@ -242,7 +244,8 @@ def measure_participant(browser, url: str, link: str, token: str, *, throttle: f
                 trials.append(run_trial(page, http, token, inputs, seconds + timeout_s))
         steady = steady_draws(trials[-1]) or steady_draws(trials[0])
         threshold = None if steady is None else SCENE_SHARE * steady
-        return {"throttle": throttle, "steady_draws": steady, "scene_threshold_draws": threshold,
+        return {"throttle": throttle, "viewport": list(viewport), "steady_draws": steady,
+                "scene_threshold_draws": threshold,
                 "trials": [trial_figures(t, threshold) for t in trials]}
     finally:
         context.close()

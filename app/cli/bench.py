@@ -44,6 +44,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     c.add_argument("--throttle", type=float, nargs="+", default=[1.0, 4.0], metavar="RATE",
                    help="CPU throttling rates to run, 1 = none (default: 1 4)")
     c.add_argument("--repeats", type=int, default=1, help="runs per rate and tree; the table shows medians")
+    c.add_argument("--viewport", type=int, nargs=2, default=[1280, 900], metavar=("WIDTH", "HEIGHT"),
+                   help="the page's window [CSS px] (default 1280 900, a laptop's screen)")
     c.add_argument("--at", metavar="REF", help="measure this commit (in a temporary git worktree) instead of "
                                                "the checkout as it is (default: the checkout, changes included)")
     c.add_argument("--reference", metavar="REF",
@@ -93,6 +95,6 @@ def run_client(args: argparse.Namespace) -> int:
               "and every --throttle rate at least 1")
         return 2
     result = run(args.seconds, first_trial_s=args.first_trial, throttles=tuple(args.throttle),
-                 repeats=args.repeats, at=args.at, reference=args.reference)
+                 repeats=args.repeats, at=args.at, reference=args.reference, viewport=tuple(args.viewport))
     write_json(args.json, result)
     return 0

@@ -36,7 +36,7 @@ def test_a_short_client_run_reports_sane_figures(tmp_path: Path, capsys):
     if not Path(CHROMIUM).exists():
         pytest.skip(f"{CHROMIUM} is missing (apt-get install chromium)")
     report = tmp_path / "client.json"
-    assert main(["bench", "client", "--first-trial", "7", "--seconds", "6", "--throttle", "1",
+    assert main(["bench", "client", "--first-trial", "6", "--seconds", "5", "--throttle", "1",
                  "--json", str(report)]) == 0
     out = capsys.readouterr().out
     for label in ("start -> first frame, trial 1", "start -> first frame, trial 2", "stale-input samples",
@@ -49,7 +49,7 @@ def test_a_short_client_run_reports_sane_figures(tmp_path: Path, capsys):
     first, second = run["trials"]
     assert first["first_frame_s"] is not None and 0 < first["first_frame_s"] < first["seconds"]
     assert second["first_frame_s"] is not None and 0 < second["first_frame_s"] < second["seconds"]
-    assert second["samples"] > 0.5 * 60 * 6 and 0.0 <= second["stale_share"] <= 1.0
+    assert second["samples"] > 0.5 * 60 * 5 and 0.0 <= second["stale_share"] <= 1.0
     assert second["send_rate_hz"] > 0 and second["inputs"] > 0 and second["frames"] > 0
     median = result["measured"]["median"]["x1"]
     assert median["first_frame_2_s"] == second["first_frame_s"] and 0 <= median["stale_pct"] <= 100
