@@ -24,8 +24,8 @@ depends_on: str | Sequence[str] | None = None
 
 def upgrade() -> None:
     with op.batch_alter_table('trials') as batch:
-        batch.add_column(sa.Column('paused_s', sa.Float(), nullable=True))
-        batch.add_column(sa.Column('waited_s', sa.Float(), nullable=True))
+        batch.add_column(sa.Column('paused_s', sa.Double(), nullable=True))
+        batch.add_column(sa.Column('waited_s', sa.Double(), nullable=True))
 
 
 def downgrade() -> None:
