@@ -201,12 +201,14 @@ def stale_figures(run: dict[str, Any], trials: pd.DataFrame, samples: pd.DataFra
 
 
 def run_figures(run: dict[str, Any]) -> dict[str, float | None]:
-    first, second = run["trials"][0], run["trials"][-1]
+    """The table's figures of one run (None where a trial did not end: not judged)."""
+    first = run["trials"][0] if not run["trials"][0]["error"] else {}
+    second = run["trials"][1] if len(run["trials"]) > 1 and not run["trials"][1]["error"] else {}
     pct = lambda v: None if v is None else 100.0 * v
-    return {"first_frame_1_s": first["first_frame_s"], "first_frame_2_s": second["first_frame_s"],
+    return {"first_frame_1_s": first.get("first_frame_s"), "first_frame_2_s": second.get("first_frame_s"),
             "stale_pct": pct(second.get("stale_share")),
             "stale_after_frame_pct": pct(second.get("stale_share_after_first_frame")),
-            "render_fps": second["render_fps"], "send_rate_hz": second["send_rate_hz"]}
+            "render_fps": second.get("render_fps"), "send_rate_hz": second.get("send_rate_hz")}
 
 
 def _median(values: list[float | None]) -> float | None:
@@ -266,6 +268,7 @@ def run(seconds: float = 30.0, *, first_trial_s: float = 20.0, throttles: tuple[
         raise ValueError("seconds and first_trial_s must be positive, repeats at least 1, throttles >= 1")
     tmp = Path(tempfile.mkdtemp(prefix="teleop-bench-client-"))
     sides: list[Side] = []
+    load_start = os.getloadavg()
     try:
         with contextlib.ExitStack() as stack:
             trees = [stack.enter_context(code_tree(at, tmp, "measured"))]
@@ -281,7 +284,8 @@ def run(seconds: float = 30.0, *, first_trial_s: float = 20.0, throttles: tuple[
                                 viewport=viewport)
             except Exception:
                 for side in sides:
-                    print(f"--- {side.tree.label}: the end of its server's log\n{side.server.log_tail(60)}", flush=True)
+                    print(f"--- {side.tree.label}: the end of its server's log\n{side.server.log_tail(60)}",
+                          flush=True)
                 raise
             for side in sides:
                 side.server.stop()
@@ -292,7 +296,7 @@ def run(seconds: float = 30.0, *, first_trial_s: float = 20.0, throttles: tuple[
         shutil.rmtree(tmp, ignore_errors=True)
     result = {"seconds": seconds, "first_trial_s": first_trial_s, "throttles": list(throttles),
               "repeats": repeats, "viewport": list(viewport), "scene_share": SCENE_SHARE, "targets": TARGETS, **about,
-              "machine": {"cpus": os.cpu_count(), "load_average": os.getloadavg()},
+              "machine": {"cpus": os.cpu_count(), "load_average_start": load_start, "load_average": os.getloadavg()},
               "measured": {**sides[0].tree.to_dict(), "runs": sides[0].runs,
                            "median": summarise(sides[0].runs, throttles)}}
     if len(sides) > 1:
@@ -318,7 +322,8 @@ def print_table(r: dict[str, Any]) -> None:
     print(f"trials of {r['first_trial_s']:g} s and {r['seconds']:g} s in a {r['viewport'][0]}x{r['viewport'][1]} "
           f"window, median of {r['repeats']} run(s); "
           f"a scene frame has >= {100 * r['scene_share']:.0f}% of the steady view's draw calls; "
-          f"load average {r['machine']['load_average'][0]:.2f} on {r['machine']['cpus']} cpus")
+          f"load average {r['machine'].get('load_average_start', [0.0])[0]:.2f} at the start, "
+          f"{r['machine']['load_average'][0]:.2f} at the end, on {r['machine']['cpus']} cpus")
     dirty = f" with uncommitted changes in {', '.join(m['dirty'][:4])}{' ...' * (len(m['dirty']) > 4)}"
     print(f"measured: {m['label']}{dirty if m['dirty'] else ''}" + (f"; reference: {ref['label']}" if ref else ""))
     width = 11
@@ -339,6 +344,10 @@ def print_table(r: dict[str, Any]) -> None:
                 line += f"{_fmt(ref['median'][rate][key], digits):>{width}s}"
                 line += f"{_fmt(ratio(values[key], ref['median'][rate][key]), 2):>{width}s}"
         print(line)
+    for side in (m, ref) if ref else (m,):
+        for i, run in enumerate(side["runs"]):
+            if run.get("error"):
+                print(f"  {side['label']}, CPU x{run['throttle']:g}, run {i + 1}: {run['error']}")
     print(f"  targets (issue 14): trial 2 first frame <= {TARGETS['first_frame_2_s']} s; stale input <= "
           f"{TARGETS['stale_pct_throttled']:g}% at CPU x4 (the headline); render rate >= {TARGETS['render_fps']:g}"
           " frames/s")

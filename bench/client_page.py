@@ -102,6 +102,7 @@ class Trial:
     end_ms: float = 0.0
     frames: list[tuple[int, float, float, int]] = field(default_factory=list)  # (window, start, end, draws)
     inputs: int = 0  # input messages sent between the click and the end
+    error: str | None = None  # the trial did not end in time (its figures are then up to the give-up)
 
 
 class InputCounter:
@@ -164,13 +165,13 @@ def reach_start(page, timeout_s: float = 120.0) -> None:
 
 def run_trial(page, http: httpx.Client, token: str, inputs: InputCounter, timeout_s: float) -> Trial:
     """Press Start and wait until the server says the trial is over (the page's events are
-    handled while waiting)."""
+    handled while waiting); after ``timeout_s`` give up, with the page's words as the error."""
     state = http.get(f"/api/p/{token}/state").json()
     step_id = state["step"]["id"]
     starts = page.evaluate("window.__teleopBench.starts.length")
     n_frames = page.evaluate("window.__teleopBench.frames.length")
     page.click("#start-trial")
-    deadline, seen_running = time.monotonic() + timeout_s, False
+    deadline, seen_running, error = time.monotonic() + timeout_s, False, None
     while True:
         page.wait_for_timeout(200)
         s = http.get(f"/api/p/{token}/state").json()
@@ -179,8 +180,10 @@ def run_trial(page, http: httpx.Client, token: str, inputs: InputCounter, timeou
         elif seen_running or (s.get("step") or {}).get("id") != step_id:
             break
         if time.monotonic() > deadline:
-            raise TimeoutError(f"trial {step_id} did not end within {timeout_s:g} s (running: {seen_running}); "
-                               f"the page says: {' '.join(page.locator('body').inner_text().split())[-600:]!r}")
+            words = " ".join(page.locator("main").inner_text().split())
+            error = (f"trial {step_id} did not end within {timeout_s:g} s of its start (running: {seen_running}); "
+                     f"the page says: {words[:500]!r}")
+            break
     end_ms = time.time() * 1e3
     click_ms = page.evaluate(f"window.__teleopBench.starts[{starts}]")
     flat = page.evaluate(f"window.__teleopBench.frames.slice({n_frames})")
@@ -189,6 +192,7 @@ def run_trial(page, http: httpx.Client, token: str, inputs: InputCounter, timeou
     trial = Trial(step_id=step_id, click_ms=float(click_ms), end_ms=end_ms,
                   frames=[f for f in frames if f[2] >= click_ms and f[2] <= end_ms])
     trial.inputs = inputs.between(trial.click_ms, end_ms)
+    trial.error = error
     return trial
 
 
@@ -206,7 +210,7 @@ def trial_figures(trial: Trial, threshold: float | None) -> dict[str, Any]:
         "step_id": trial.step_id, "seconds": round(seconds, 3),
         "first_frame_s": None if shown is None else round((shown[2] - trial.click_ms) / 1e3, 3),
         "first_frame_at_ms": None if shown is None else shown[2],
-        "frames": len(trial.frames), "inputs": trial.inputs,
+        "error": trial.error, "frames": len(trial.frames), "inputs": trial.inputs,
         "send_rate_hz": round(trial.inputs / seconds, 2),
         "render_fps_trial": round(len(trial.frames) / seconds, 2),
         # the first frames after Start: (s after the click, draw calls), to see how the view came up
@@ -242,10 +246,12 @@ def measure_participant(browser, url: str, link: str, token: str, *, throttle: f
             for seconds in trial_s:
                 reach_start(page, timeout_s)
                 trials.append(run_trial(page, http, token, inputs, seconds + timeout_s))
+                if trials[-1].error:  # the next trial cannot start
+                    break
         steady = steady_draws(trials[-1]) or steady_draws(trials[0])
         threshold = None if steady is None else SCENE_SHARE * steady
         return {"throttle": throttle, "viewport": list(viewport), "steady_draws": steady,
-                "scene_threshold_draws": threshold,
+                "scene_threshold_draws": threshold, "error": next((t.error for t in trials if t.error), None),
                 "trials": [trial_figures(t, threshold) for t in trials]}
     finally:
         context.close()

@@ -45,6 +45,7 @@ def test_a_short_client_run_reports_sane_figures(tmp_path: Path, capsys):
     result = json.loads(report.read_text())
     assert "reference" not in result and result["measured"]["app_file"]
     (run,) = result["measured"]["runs"]
+    assert run["error"] is None, run["error"]
     assert run["throttle"] == 1 and run["steady_draws"] > 10  # the robot and the table are many meshes
     first, second = run["trials"]
     assert first["first_frame_s"] is not None and 0 < first["first_frame_s"] < first["seconds"]
