@@ -1,6 +1,6 @@
 """Exports, statistics, plots and reports of a study; reads the database or exported CSVs.
 
-Imports ``study_protocol`` and ``models``, never ``app`` (DESIGN section 2). One
+Imports ``study_protocol`` and ``models``, never ``app`` (docs/design.md section 2). One
 concept per module:
 
 - ``export`` — the tidy CSV folder of a database (``export_study``, ``export_zip``);

@@ -1,4 +1,4 @@
-"""The tidy CSV files of an export (DESIGN section 5) and their codebook.
+"""The tidy CSV files of an export (docs/design.md section 5) and their codebook.
 
 One row per observation, snake_case columns. :data:`TABLES` lists every file's
 columns with type, unit and meaning; :func:`write_codebook` writes them as

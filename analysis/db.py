@@ -1,4 +1,4 @@
-"""Reading a teleop-study database without :mod:`app` (DESIGN section 2: arrows point one way).
+"""Reading a teleop-study database without :mod:`app` (docs/design.md section 2: arrows point one way).
 
 The tables are named here in SQLAlchemy Core, with only the columns the
 analysis reads, and nothing here ever writes. The samples table is reflected,

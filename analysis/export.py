@@ -1,4 +1,4 @@
-"""Export a study from its database to the tidy CSV folder of DESIGN section 5.
+"""Export a study from its database to the tidy CSV folder of docs/design.md section 5.
 
 ``participants.csv``, ``trials.csv``, ``questionnaire.csv``, ``events.csv``,
 ``samples.csv`` and ``codebook.csv``. Participant codes are the only

@@ -1,6 +1,6 @@
 """Names of the study's conditions for people, and the order they are shown in.
 
-Condition ids are the protocol's (DESIGN section 5: ``ms``, ``noah``,
+Condition ids are the protocol's (docs/design.md section 5: ``ms``, ``noah``,
 ``ae_loss``, ``scl`` and any other id a protocol defines).
 """
 

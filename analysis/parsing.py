@@ -19,7 +19,7 @@ from analysis.csv_cells import restore
 from analysis.errors import InputError
 from study_protocol import INSTRUMENTS, OUTCOMES
 
-#: the columns a file must have (the contract of DESIGN section 5)
+#: the columns a file must have (the contract of docs/design.md section 5)
 REQUIRED: dict[str, tuple[str, ...]] = {
     "participants": ("participant_id",),
     "trials": ("participant_id", "condition", "position", "trial_index", "trial_kind",

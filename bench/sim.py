@@ -1,6 +1,6 @@
 """The live loop's budget: physics, one control step, one viser frame, delivery to a client.
 
-Measures, against the targets of the 60 Hz loop (DESIGN.md section 3):
+Measures, against the targets of the 60 Hz loop (docs/design.md section 3):
 - physics of the full cup scene, contents in the cup, as a real-time factor
   (control period / wall time of one control step; target >= 15x), and the same
   scene without contents as a reference;

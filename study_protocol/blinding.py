@@ -11,7 +11,7 @@ import re
 from collections.abc import Iterable
 from pathlib import PurePosixPath
 
-#: The paper's variant ids and names (DESIGN section 1) and words that describe a
+#: The paper's variant ids and names (docs/design.md section 1) and words that describe a
 #: variant. ``study_protocol`` cannot import ``models``, so they are listed here.
 REVEALING_NAMES: tuple[str, ...] = (
     "scl", "ae", "ae_loss", "noah", "noah_loss",

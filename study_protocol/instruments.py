@@ -1,6 +1,6 @@
 """Questionnaire instruments: their items, wording and scales, and response validation.
 
-Identifiers follow DESIGN section 5: ``nasa_tlx`` (items ``mental``, ``physical``,
+Identifiers follow docs/design.md section 5: ``nasa_tlx`` (items ``mental``, ``physical``,
 ``temporal``, ``performance``, ``effort``, ``frustration``; 0 to 100 in steps of 5)
 and ``likert`` (items ``intuitive``, ``precise``, ``smoothness``, ``undo``,
 ``control``; 1 = strongly disagree to 7 = strongly agree).

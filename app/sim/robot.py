@@ -1,5 +1,5 @@
 """The Menagerie Franka Panda as an editable MjSpec, with the settings that make
-the cup task hold (measured in a prototype, DESIGN.md section 3b)."""
+the cup task hold (measured in a prototype, docs/design.md section 3b)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Saved maps: round trip, the contract of DESIGN.md section 5, and every bad input."""
+"""Saved maps: round trip, the contract of docs/design.md section 5, and every bad input."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The participant's WebSocket: stick input in, status out (DESIGN.md section 3).
+"""The participant's WebSocket: stick input in, status out (docs/design.md section 3).
 
 Frames from the browser go to the session's input channel, which validates
 them (a bad frame gets an ``error`` reply and never moves the robot); the

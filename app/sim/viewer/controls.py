@@ -2,7 +2,7 @@
 
 GUI callbacks run on viser's threads; they only put a :class:`Request` on a queue.
 The viewer loop drains it between control steps and is the only code that touches
-the world (DESIGN.md section 6; mjlab's viewer acting from its callbacks is the
+the world (docs/design.md section 6; mjlab's viewer acting from its callbacks is the
 counter-example). Labels are neutral: nothing names the map in use (single-blind).
 """
 

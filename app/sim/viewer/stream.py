@@ -4,7 +4,7 @@
 (``/world/<body name>``) holding one mesh per colour, and :meth:`SceneStream.push`
 sends a frame: the poses of the bodies that moved since the last push, all inside
 one ``server.atomic()`` block, then ``server.flush()`` after the block (flushing
-inside it dropped delivery to 11-28 fps, DESIGN.md section 3). Static bodies get
+inside it dropped delivery to 11-28 fps, docs/design.md section 3). Static bodies get
 their pose once.
 
 Pose updates take a fast path when the installed viser has the internals it uses
