@@ -201,11 +201,13 @@ def stale_figures(run: dict[str, Any], trials: pd.DataFrame, samples: pd.DataFra
 
 
 def run_figures(run: dict[str, Any]) -> dict[str, float | None]:
-    """The table's figures of one run (None where a trial did not end: not judged)."""
-    first = run["trials"][0] if not run["trials"][0]["error"] else {}
-    second = run["trials"][1] if len(run["trials"]) > 1 and not run["trials"][1]["error"] else {}
+    """The table's figures of one run. A trial that did not end keeps its first frame (found
+    before the give-up); its other figures are not judged (None)."""
+    trials = run["trials"]
+    first_frame = [t["first_frame_s"] for t in trials] + [None, None]
+    second = trials[1] if len(trials) > 1 and not trials[1]["error"] else {}
     pct = lambda v: None if v is None else 100.0 * v
-    return {"first_frame_1_s": first.get("first_frame_s"), "first_frame_2_s": second.get("first_frame_s"),
+    return {"first_frame_1_s": first_frame[0], "first_frame_2_s": first_frame[1],
             "stale_pct": pct(second.get("stale_share")),
             "stale_after_frame_pct": pct(second.get("stale_share_after_first_frame")),
             "render_fps": second.get("render_fps"), "send_rate_hz": second.get("send_rate_hz")}
