@@ -83,7 +83,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                               "sessions in simulation, and everything they record.")
     install_error_handlers(app)
     app.include_router(api_router())
-    app.include_router(viser_relay_router(lambda key: app.state.ctx.live.port_of_key(key)))
+    app.include_router(viser_relay_router(lambda key: app.state.ctx.live.port_of_key(key),
+                                          head_script="/static/js/view-reporter.js"))
 
     @app.get("/api/health", tags=["health"])
     def health() -> dict:

@@ -133,6 +133,7 @@ class SessionRuntime(LiveSession):
         self._trial: Trial | None = None
         self.last_summary: TrialSummary | None = None
         self._last_end: dict[str, Any] | None = None  # {trial_id, reason} of the last trial ended
+        self._waiting_for: list[str] = []  # what the page lacks for the trial's clock to run
         self._subtasks: dict[str, float | None] = dict.fromkeys(SUBTASKS)
         self._status_lock = threading.Lock()
         self._status: dict[str, Any] = {}
@@ -347,7 +348,8 @@ class SessionRuntime(LiveSession):
         clock once the page is ready; hold it (reason ``page``) while the page is away.
         True when the clock started or went on in this tick."""
         clock, policy = trial.clock, trial.policy
-        ready = policy.page_ready(snap.page, snap.hidden)
+        self._waiting_for = policy.page_missing(snap.page, snap.hidden)
+        ready = not self._waiting_for
         if not clock.started:
             if ready:
                 clock.begin(now)
@@ -424,6 +426,7 @@ class SessionRuntime(LiveSession):
             "running": trial is not None,
             "paused": trial is not None and "experimenter" in trial.clock.holds,
             "clock": clock_state(trial),
+            "waiting_for": list(self._waiting_for) if trial is not None and trial.clock.paused else [],
             "last_end": self._last_end,
         }
         with self._status_lock:

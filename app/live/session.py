@@ -55,8 +55,10 @@ class LiveSession(ABC):
         """What the participant may see: t_left [s] or None, subtasks {grab, pour, dispose:
         trial time [s] or None}, mode (a neutral label, mode switching only, else None),
         latency_ms (the client's round trip) or None, running, paused (by the
-        experimenter), clock (see :func:`app.live.runtime.clock_state`), last_end
-        ({trial_id, reason} of the last trial that ended, or None)."""
+        experimenter), clock (see :func:`app.live.runtime.clock_state`), waiting_for
+        (what the page lacks while the clock waits or is held for it: page, visible,
+        view, input; see :meth:`ClockPolicy.page_missing`), last_end ({trial_id,
+        reason} of the last trial that ended, or None)."""
 
     @abstractmethod
     def stats(self) -> dict[str, Any]:

@@ -30,12 +30,21 @@ class ClockPolicy:
     pause_when_page_away: bool = False
     page_needs: tuple[str, ...] = ("view", "input")
 
+    def page_missing(self, page: PageMessage | None, hidden: bool) -> list[str]:
+        """What a page (None: none connected) lacks to be ready by these rules: any of
+        ``page`` (none connected), ``visible``, ``view``, ``input``; empty when ready."""
+        if page is None:
+            return ["page"]
+        missing = ["visible"] if hidden else []
+        if "view" in self.page_needs and not page.view:
+            missing.append("view")
+        if "input" in self.page_needs and page.input == "none":
+            missing.append("input")
+        return missing
+
     def page_ready(self, page: PageMessage | None, hidden: bool) -> bool:
         """Whether a page (None: none connected) is ready by these rules."""
-        if page is None or hidden:
-            return False
-        return ("view" not in self.page_needs or page.view) and ("input" not in self.page_needs
-                                                                  or page.input != "none")
+        return not self.page_missing(page, hidden)
 
 
 class TrialClock:

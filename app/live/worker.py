@@ -117,7 +117,7 @@ class WorkerSessionRuntime(LiveSession):
         self._heard: dict[str, Any] = {"resets": 0, "gripper_toggles": 0, "subtasks": dict.fromkeys(SUBTASKS)}
         self._status: dict[str, Any] = {"t_left": None, "subtasks": dict.fromkeys(SUBTASKS), "mode": None,
                                         "latency_ms": None, "running": False, "paused": False, "clock": None,
-                                        "last_end": None}
+                                        "last_end": None, "waiting_for": []}
         ctx = multiprocessing.get_context("spawn")  # never fork a server's threads
         self._conn, child = ctx.Pipe(duplex=True)
         self._room = select.poll()

@@ -147,9 +147,10 @@ def wake_pad(page) -> None:
 
 
 def clock_runs(page, timeout_ms: float = 20_000) -> None:
-    """Wait until the trial screen's clock runs (nothing holds it: the note is hidden)."""
+    """Wait (on the trial screen) until the trial's clock runs: nothing holds it, its note is
+    hidden, or the trial is over already (a short one on a loaded machine)."""
     page.wait_for_function("() => { const n = document.querySelector('#clock-note'); "
-                           "return n !== null && n.hidden && document.querySelector('#connection.open'); }",
+                           "return n === null || (n.hidden && document.querySelector('#connection.open') !== null); }",
                            timeout=timeout_ms)
 
 

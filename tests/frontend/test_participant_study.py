@@ -16,7 +16,7 @@ from app import storage
 from app.api.routes.viser_relay import CLIENT_BUILD
 from app.db import Database
 from app.sim.viewer.wire import decode_frame
-from tests.frontend.conftest import admin_context, enrol, participant_context, run_axe
+from tests.frontend.conftest import admin_context, clock_runs, enrol, participant_context, run_axe
 
 pytestmark = pytest.mark.slow
 
@@ -45,6 +45,7 @@ class Audit:
         self.responses: list[tuple[str, str, bytes]] = []
         self.session_messages: list[str] = []
         self.view_frames: list[bytes] = []
+        self.view_sockets: list[str] = []  # the 3-D view's connections: one for the whole study
         self.texts: list[tuple[str, str]] = []
         page.on("response", self.response)
         page.on("websocket", self.websocket)
@@ -61,6 +62,7 @@ class Audit:
             ws.on("framereceived", lambda payload: self.session_messages.append(
                 payload if isinstance(payload, str) else payload.decode()))
         elif "/viser/" in ws.url:
+            self.view_sockets.append(ws.url)
             ws.on("framereceived", lambda payload: self.view_frames.append(payload)
                   if isinstance(payload, bytes) else None)
 
@@ -120,12 +122,8 @@ def test_a_whole_short_study_in_the_browser(server, browser, axe, artifacts):
             if (frame && !seen.views.includes(frame.getAttribute('src'))) seen.views.push(frame.getAttribute('src'));
         }).observe(document.body, {subtree: true, childList: true, characterData: true, attributes: true}));
     """)
-    # Software WebGL in a headless browser (no GPU) makes the 3-D view costly: it shares the
-    # page's thread and takes most of a core. To keep this test's time modest (and its timing
-    # sound on a loaded machine), the view is shown in two trials, one under mode switching and
-    # one under a map (its frames are audited for blinding); in the others it is not loaded.
-    view = {"on": False}
-    page.route("**/viser/**", lambda route: route.continue_() if view["on"] else route.abort())
+    # The 3-D view renders in software WebGL (no GPU), in every trial: a trial's clock waits
+    # for it and for the pad. It is loaded once, on the first screen that shows it, and kept.
     experimenter = admin_context(browser, server)
     dash = experimenter.new_page()
     dash.goto(server.url + "/admin/live")
@@ -179,11 +177,11 @@ def test_a_whole_short_study_in_the_browser(server, browser, axe, artifacts):
                                "h1:has-text('Thank you')")
         if page.locator("#start-trial").count():
             check("between", "03-between" if trials_done == 0 else None)
-            view["on"] = trials_done in (1, 2)
             page.click("#start-trial")
             page.wait_for_selector("#time-left")
             set_stick(page, *STICK)
             page.wait_for_selector("#connection.open")
+            clock_runs(page, 90_000 if trials_done == 0 else 30_000)  # presses before it are not commands
             if trials_done == 0:
                 press(page, 3)  # reset with the pad's Y
                 press(page, 0)  # the gripper with A
@@ -196,9 +194,10 @@ def test_a_whole_short_study_in_the_browser(server, browser, axe, artifacts):
                 page.screenshot(path=str(artifacts / "05-trial-map.png"))
             elif trials_done == 3:
                 page.locator("#reset-robot").click()  # the on-screen reset
+            # the first trial waits for the view's first load (seconds of software WebGL)
             page.wait_for_selector("#time-left:has-text('0:00'), #start-trial, #questionnaire",
-                                   timeout=20_000)
-            page.wait_for_selector("#time-left", state="detached", timeout=20_000)
+                                   timeout=90_000 if trials_done == 0 else 30_000)
+            page.wait_for_selector("#time-left", state="detached", timeout=30_000)
             set_stick(page, 0, 0)
             trials_done += 1
         elif page.locator("#questionnaire fieldset").count():
@@ -229,6 +228,7 @@ def test_a_whole_short_study_in_the_browser(server, browser, axe, artifacts):
     seen_trial = page.evaluate("window.__seen")
     assert any(m.startswith("translate") for m in seen_trial["modes"]), seen_trial  # the mode, under mode switching
     assert all(m.startswith(("translate", "rotate")) for m in seen_trial["modes"])
+    assert len(audit.view_sockets) == 1, audit.view_sockets  # the scene was sent once, not per trial
     assert [v for v in seen_trial["views"] if re.fullmatch(r"/viser/[0-9a-f]{32}/", v or "")], seen_trial
     seen = dash.evaluate("window.__seen")
     running = [t for t in seen if "trial running" in t and enrolled["code"] in t]
@@ -268,11 +268,10 @@ def test_a_whole_short_study_in_the_browser(server, browser, axe, artifacts):
             rows = list(storage.iter_samples(s, trial_ids=[t.id]))
             assert len(rows) > 0.8 * 60 * t.duration_s, (t.step_id, len(rows))
             pushed = [r for r in rows if r["stick_x"] != 0 or r["stick_y"] != 0]
-            # most steps had the stick (a loaded machine delays animation frames: input older
-            # than 250 ms counts as centred, by design)
-            # (with the software-rendered view and axe-core running, in trials 1 and 2, far fewer)
-            share = 0.05 if trials.index(t) in (1, 2) else 0.5
-            assert len(pushed) > max(20, share * len(rows)), (t.step_id, len(pushed), len(rows))
+            # nearly every step had the stick, though the view renders in software WebGL: the
+            # page sends on its own timer and paces the renderer (stale input counts as centred)
+            assert len(pushed) > max(20, 0.8 * len(rows)), (t.step_id, len(pushed), len(rows))
+            assert t.waited_s is not None and t.paused_s == 0.0, (t.step_id, t.waited_s, t.paused_s)
             for r in pushed:  # axis directions and deadzone as documented: up is +y
                 assert r["stick_x"] == pytest.approx(EXPECTED, abs=1e-3)
                 assert r["stick_y"] == pytest.approx(EXPECTED, abs=1e-3)

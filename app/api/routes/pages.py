@@ -12,7 +12,10 @@ experimenter's dashboard.
   elsewhere: the pages work offline).
 
 Pages carry a Content-Security-Policy that allows this origin only, so no page can
-load a script, style, font or frame from another site.
+load a script, style, font or frame from another site; the one exception is the 3-D
+view's frame, which a page on a loopback name loads from the other one (127.0.0.1 and
+localhost: the same server under another site, so that the browser renders the view in a
+process of its own, see ``frontend/static/js/live-view.js``).
 """
 
 from __future__ import annotations
@@ -38,6 +41,18 @@ CSP = ("default-src 'self'; script-src 'self'; style-src 'self'; img-src 'self' 
        "form-action 'self'; object-src 'none'")
 PAGE_HEADERS = {"Cache-Control": "no-store", "X-Content-Type-Options": "nosniff",
                 "Referrer-Policy": "no-referrer", "Content-Security-Policy": CSP}
+LOOPBACK_ALIAS = {"127.0.0.1": "localhost", "localhost": "127.0.0.1"}
+
+
+def page_headers(request: Request) -> dict[str, str]:
+    """PAGE_HEADERS, with the other loopback name of this server allowed as a frame source
+    (only the viser relay's pages are framed) when the page is asked for on a loopback name."""
+    host, port = request.url.hostname, request.url.port
+    alias = LOOPBACK_ALIAS.get(host or "")
+    if alias is None:
+        return PAGE_HEADERS
+    origin = f"{request.url.scheme}://{alias}" + (f":{port}" if port else "")
+    return {**PAGE_HEADERS, "Content-Security-Policy": CSP.replace("frame-src 'self'", f"frame-src 'self' {origin}")}
 STATIC_HEADERS = {"Cache-Control": "no-cache", "X-Content-Type-Options": "nosniff"}
 
 #: dashboard path -> page file under frontend/admin/
@@ -53,20 +68,20 @@ _TEMPLATES = jinja2.Environment(loader=jinja2.FileSystemLoader(FRONTEND / "admin
                                 undefined=jinja2.StrictUndefined)
 
 
-def dashboard_template(name: str) -> HTMLResponse:
+def dashboard_template(name: str, request: Request) -> HTMLResponse:
     """A dashboard page rendered from its template (``frontend/admin/NAME``)."""
     try:
         html = _TEMPLATES.get_template(name).render()
     except jinja2.TemplateNotFound:
         raise HTTPException(500, f"the page admin/{name} is missing from frontend/") from None
-    return HTMLResponse(html, headers=PAGE_HEADERS)
+    return HTMLResponse(html, headers=page_headers(request))
 
 
-def page(name: str) -> FileResponse:
+def page(name: str, request: Request) -> FileResponse:
     path = FRONTEND / name
     if not path.is_file():
         raise HTTPException(500, f"the page {name} is missing from frontend/")
-    return FileResponse(path, media_type="text/html; charset=utf-8", headers=PAGE_HEADERS)
+    return FileResponse(path, media_type="text/html; charset=utf-8", headers=page_headers(request))
 
 
 def logged_in(request: Request, db) -> bool:
@@ -86,7 +101,7 @@ def dashboard_page(request: Request, db, name: str) -> Response:
         target = request.url.path + (f"?{request.url.query}" if request.url.query else "")
         return RedirectResponse(f"/admin/login?next={quote(target, safe='')}", status_code=303,
                                 headers={"Cache-Control": "no-store"})
-    return dashboard_template(name)
+    return dashboard_template(name, request)
 
 
 @router.get("/")
@@ -95,9 +110,9 @@ def home() -> RedirectResponse:
 
 
 @router.get("/p/{token}")
-def participant_page(token: str) -> FileResponse:
+def participant_page(token: str, request: Request) -> FileResponse:
     """The participant's page; whether the link is valid, its script learns from the API."""
-    return page("participant.html")
+    return page("participant.html", request)
 
 
 @router.get("/admin")
@@ -107,8 +122,8 @@ def admin_home() -> RedirectResponse:
 
 
 @router.get("/admin/login")
-def login_page() -> FileResponse:
-    return page("admin/login.html")
+def login_page(request: Request) -> FileResponse:
+    return page("admin/login.html", request)
 
 
 @router.get("/admin/studies/{study_id}")

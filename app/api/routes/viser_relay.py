@@ -122,16 +122,31 @@ async def relay(websocket: WebSocket, port: int) -> None:
         await websocket.close(code=close_code(upstream.close_code), reason=(upstream.close_reason or "")[:120])
 
 
+def with_head_script(html: bytes, src: str) -> bytes:
+    """``html`` with ``<script src=src>`` first in its head, so that it runs before the page's
+    own scripts (ValueError if the page has no ``<head>``)."""
+    marker = b"<head>"
+    at = html.find(marker)
+    if at < 0:
+        raise ValueError("the viewer page has no <head> to put the view reporter into")
+    tag = f'<script src="{src}"></script>'.encode()
+    return html[:at + len(marker)] + tag + html[at + len(marker):]
+
+
 def viser_relay_router(get_port: PortLookup, *, prefix: str = "/viser",
-                       client_build: Path = CLIENT_BUILD) -> APIRouter:
+                       client_build: Path = CLIENT_BUILD, head_script: str | None = None) -> APIRouter:
     """Routes under ``{prefix}/{session}/``: the client page, its assets (if a build has
     any besides index.html) and the WebSocket relay. ``get_port(session)`` gives the
     loopback port of the session's viser server, or None for an unknown (or
-    forbidden) session."""
+    forbidden) session. ``head_script``: the path of a script the page runs first (the
+    app's view reporter, ``frontend/static/js/view-reporter.js``)."""
     root = client_build.resolve()
     index = root / "index.html"
     if not index.is_file():
         raise FileNotFoundError(f"viser's client build is missing: {index} (reinstall viser)")
+    html = index.read_bytes()
+    if head_script is not None:
+        html = with_head_script(html, head_script)
     router = APIRouter(tags=["live view"])
 
     async def known(session: str) -> int:
@@ -150,7 +165,7 @@ def viser_relay_router(get_port: PortLookup, *, prefix: str = "/viser",
     async def page(session: str) -> Response:
         """The viser client page of a live session."""
         await known(session)
-        return FileResponse(index, media_type="text/html; charset=utf-8", headers=PAGE_HEADERS)
+        return Response(html, media_type="text/html; charset=utf-8", headers=PAGE_HEADERS)
 
     @router.get(prefix + "/{session}/{asset:path}", include_in_schema=False)
     async def asset(session: str, asset: str) -> Response:

@@ -147,7 +147,7 @@ class App {
     if (offline && !banner) {
       banner = h("p", { id: "offline", class: "error", role: "alert" },
         "The connection to the study server is lost. The robot is stopped. This page reconnects by itself; please wait.");
-      document.body.insertBefore(banner, this.main);
+      document.body.insertBefore(banner, this.layout);
     } else if (!offline && banner) {
       banner.remove();
       announce("Connected again.");
@@ -179,7 +179,7 @@ class App {
     if (!active) {
       if (!banner) {
         banner = h("p", { id: "other-tab", class: "error", role: "alert" });
-        document.body.insertBefore(banner, this.main);
+        document.body.insertBefore(banner, this.layout);
       }
       banner.textContent = message;
     } else if (banner) {

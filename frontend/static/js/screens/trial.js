@@ -17,14 +17,19 @@ const ENDED = {
   aborted: "The experimenter stopped that trial. It will be repeated: you will do it again from the start.",
 };
 
-/** What the clock waits for, in words, from the server's clock state and the page's report. */
-function clockWords(clockState, report) {
-  if (clockState !== "waiting" && clockState !== "page_away") return null;
-  const missing = [];
-  if (!report.view) missing.push("the 3-D view is still loading");
-  if (report.input === "none") missing.push("no controller is working yet: press any button on your controller, or use the keys");
+const MISSING = {
+  page: "this page is not connected yet",
+  visible: "this page is hidden",
+  view: "the 3-D view is still loading",
+  input: "no controller works yet: press any button on your controller, or use the keys",
+};
+
+/** What the clock waits for, in words, from the server's status (clock, waiting_for). */
+function clockWords(status) {
+  if (!status || (status.clock !== "waiting" && status.clock !== "page_away")) return null;
+  const missing = (status.waiting_for || []).map((m) => MISSING[m]).filter(Boolean);
   const what = missing.length ? ` (${missing.join("; ")})` : "";
-  return clockState === "waiting"
+  return status.clock === "waiting"
     ? `The timer starts as soon as you can see the robot and your controller works${what}.`
     : `Paused: the timer waits until you can see the robot and your controller works${what}.`;
 }
@@ -72,12 +77,12 @@ export function show(root, app) {
       connection.element));
 
   // what the clock waits for, and the prompt for a pad not seen (the keyboard keeps working)
-  let clockState = null;
+  let clockStatus = null;
   let report = { view: false, input: "none", render_fps: null };
   function showWaits() {
     const lost = socket && socket.state !== "open";
     const words = lost ? "Paused: the connection to the study server is lost. The timer waits; this page reconnects by itself."
-      : clockWords(clockState, report);
+      : clockWords(clockStatus);
     clockNote.hidden = words === null;
     if (words !== null && clockNote.textContent !== words) clockNote.textContent = words;
     const noPad = report.input !== "gamepad";
@@ -94,8 +99,9 @@ export function show(root, app) {
     const s = event.detail;
     if (s.running) {
       wasRunning = true;
-      if (s.clock !== clockState) {
-        clockState = s.clock;
+      const key = `${s.clock}|${(s.waiting_for || []).join(",")}`;
+      if (!clockStatus || key !== `${clockStatus.clock}|${(clockStatus.waiting_for || []).join(",")}`) {
+        clockStatus = s;
         showWaits();
       }
       if (typeof s.t_left === "number") {
