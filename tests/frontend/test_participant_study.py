@@ -13,7 +13,7 @@ import zipfile
 import pytest
 
 from app import storage
-from app.api.routes.viser_relay import CLIENT_BUILD
+from app.api.routes.viser_relay import CLIENT_BUILD, with_head_script
 from app.db import Database
 from app.sim.viewer.wire import decode_frame
 from tests.frontend.conftest import admin_context, clock_runs, enrol, participant_context, run_axe
@@ -313,9 +313,12 @@ def test_a_whole_short_study_in_the_browser(server, browser, axe, artifacts):
     loaded = 0
     for url, kind, body in audit.responses:
         if "/viser/" in url:
-            # viser's own client build, byte for byte as installed: the same for everyone
+            # viser's own client build, byte for byte as installed (its page with the view
+            # reporter first in its head): the same for everyone
             rel = url.split("?")[0].split("/viser/", 1)[1].split("/", 1)[1] or "index.html"
-            assert body == (CLIENT_BUILD / rel).read_bytes(), url
+            build = (CLIENT_BUILD / rel).read_bytes()
+            assert body == (with_head_script(build, "/static/js/view-reporter.js") if rel == "index.html"
+                            else build), url
             continue
         loaded += 1
         text = body.decode("utf-8", errors="replace")

@@ -16,7 +16,7 @@ import pytest
 import websockets
 from fastapi import FastAPI
 
-from app.api.routes.viser_relay import CLIENT_BUILD, close_code, viser_relay_router
+from app.api.routes.viser_relay import CLIENT_BUILD, close_code, viser_relay_router, with_head_script
 from app.live import Condition, LiveSessions
 from app.sim.viewer.wire import SUBPROTOCOL, FrameLog, decode_frame
 from tests.app.live.conftest import StickFeeder, serve, wait_until
@@ -173,3 +173,14 @@ def test_a_client_gets_at_least_55_frames_per_second_through_the_relay(base, ses
     # VM) even the direct client gets fewer: then the comparison above is the relay's test
     if direct_fps >= 56:
         assert fps >= 55
+
+
+def test_the_view_reporter_runs_first_and_the_page_is_otherwise_the_build():
+    build = (CLIENT_BUILD / "index.html").read_bytes()
+    page = with_head_script(build, "/static/js/view-reporter.js")
+    tag = b'<script src="/static/js/view-reporter.js"></script>'
+    head = page.index(b"<head>") + len(b"<head>")
+    assert page[head:head + len(tag)] == tag and page.replace(tag, b"", 1) == build
+    assert page.index(tag) < page.index(b"<script", head + len(tag))  # before viser's own scripts
+    with pytest.raises(ValueError, match="no <head>"):
+        with_head_script(b"<html><body></body></html>", "/x.js")
