@@ -27,8 +27,9 @@ Client -> server, one JSON object per text (or UTF-8 binary) frame of at most
   and about once a second; a trial's clock waits for (and, by the protocol, pauses
   without) a page that shows the view and has input.
 
-The client sends an input message every animation frame (at least every 100 ms
-while the page is visible): input older than 250 ms counts as a centred stick.
+The client sends an input message 60 times a second on the page's own timer (never on
+animation frames, which a slow renderer delays): input older than 250 ms counts as a
+centred stick.
 
 Server -> client: ``{"type": "pong", "t": <the ping's t>}``; ``{"type": "error",
 "code": ..., "message": ...}`` for a refused message (see :class:`InputError`;

@@ -1,7 +1,7 @@
 """Phase lock of the control loop to the participant's input, so a new stick value does not
 wait most of a period for the next tick.
 
-A browser sends input once per animation frame, at about the loop's own 60 Hz but at
+A browser sends input on its page's 60 Hz timer, at about the loop's own rate but at
 an arbitrary phase: with a free-running loop an input waits anywhere from 0 to one
 period (16.7 ms) before a tick uses it. :class:`PhaseLock` moves the loop's
 deadlines, a little at each tick, until ticks start ``lead_s`` after the input

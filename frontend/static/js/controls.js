@@ -1,5 +1,5 @@
 // The participant's input, from the gamepad and the keyboard together, plus the
-// on-screen buttons (Reset, Gripper, Mode): one reading per animation frame.
+// on-screen buttons (Reset, Gripper, Mode): one reading per tick of the input pump (60 Hz).
 
 import { GamepadInput } from "./gamepad.js";
 import { KeyboardInput } from "./keyboard.js";

@@ -1,4 +1,4 @@
-// The gamepad: polled every animation frame through the Gamepad API.
+// The gamepad, read through the Gamepad API on the page's own 60 Hz timer (input-pump.js).
 //
 // Axes follow what people expect and what the server takes ([x, y] in [-1, 1]):
 //   x = left stick right (+1) / left (-1)            = Gamepad axes[0]
