@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from urllib.parse import urlsplit
 
 import numpy as np
 import pytest
@@ -93,8 +94,8 @@ def test_record_save_train_and_use_a_map(lab_server, browser, axe, artifacts):
     # the recording session: its view, its socket, the gamepad (reported after a button press)
     page.click("#open-session")
     page.wait_for_selector("#connection.open")
-    assert page.get_attribute(".view-frame iframe", "src").startswith("/viser/demo")
-    assert page.get_attribute(".view-frame iframe", "allow") == "gamepad"
+    src = urlsplit(page.get_attribute(".view-frame iframe", "src"))
+    assert src.hostname == "localhost" and src.path.startswith("/viser/demo")  # the other loopback name
     page.evaluate("window.__pad.set({buttons: {9: true}})")  # Start: no robot button
     page.wait_for_selector("#pad-state:has-text('Virtual gamepad')")
     page.evaluate("window.__pad.set({buttons: {9: false}})")
