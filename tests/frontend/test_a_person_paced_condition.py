@@ -15,7 +15,10 @@ what the browser shows: the mode label of the page (``#mode-now``) and the poses
 view (a second viser client on the participant's view path, as an experimenter's
 second view). Its via-points are a person's top grasp (the cup's place read from the
 view), and the hand it steers is the point between the fingertips, about which the
-modes turn the hand: the pour is a turn of that point, not a move.
+modes turn the hand: the pour is a turn of that point, not a move. The person's time is
+the trial's: while the page says the clock waits (on a loaded machine the software
+renderer may miss frames and the clock pauses), the person waits too, and a press of A
+that such a pause swallowed is made again once the fingers show it did nothing.
 """
 
 from __future__ import annotations
@@ -41,7 +44,7 @@ from tests.frontend.conftest import clock_runs, enrol, participant_context
 
 pytestmark = pytest.mark.slow
 
-TRIAL_S = 150.0  # the run needs about 90 s (the hold 23 s of it); the trial runs out its time
+TRIAL_S = 150.0  # the run needs 70-100 s of trial time (the hold 23 s of it); the trial runs out its time
 HOLD_S = 23.0  # the still hold after the lift [s, wall time]; the samples must show >= 20 s of it
 MIN_HOLD_S = 20.0
 HOLD_STEADY_MM = 2.0  # cup height range over the hold
@@ -62,6 +65,7 @@ PAGE = """([x, y]) => {
         done[s] = document.querySelector(`#subtasks li[data-subtask=${s}].done`) !== null;
     return {mode: box && !box.hidden ? document.querySelector('#mode-now').textContent : null, done,
             trial: document.querySelector('#time-left') !== null,
+            held: (() => { const n = document.querySelector('#clock-note'); return n !== null && !n.hidden; })(),
             time_left: (document.querySelector('#time-left') || {}).textContent || null};
 }"""
 
@@ -101,16 +105,27 @@ def fingertip_view(view: PoseTable, offset: np.ndarray) -> PoseTable:
     return PoseTable(positions, dict(view.orientations), view.updated)
 
 
+def finger_gap(view: PoseTable) -> float | None:
+    """The distance between the fingers in the view [m]: 0.08 open, about the cup's diameter on it."""
+    left, right = view.pose("/world/left_finger"), view.pose("/world/right_finger")
+    return None if left is None or right is None else float(np.linalg.norm(left[0] - right[0]))
+
+
+CLOSED_GAP_M = 0.07
+
+
 class PersonPace:
     """A person around a steering: half deflection at most, a pause of 1-2 s after each
     via-point (and its gripper press), after a press of B a look at the label until it
-    changes, and after the lift, once the page shows the grab, a still hold of ``hold_s``."""
+    changes, a look at the fingers after a press of A (pressed again if they did not move),
+    and after the lift, once the page shows the grab, a still hold of ``hold_s``."""
 
     def __init__(self, steering: ViaPointSteering, rng: np.random.Generator, hold_s: float = HOLD_S) -> None:
         self.steering, self.rng, self.hold_s = steering, rng, hold_s
         self.index, self.until = 0, 0.0
         self.hold: tuple[float, float] | None = None
         self.mode_before: tuple[str | None, float] | None = None  # (label, look until)
+        self.closed, self.check_fingers, self.presses_again = False, False, 0
         self.log: list[tuple[float, str]] = []
 
     def act(self, t: float, status: dict, view: PoseTable) -> Command:
@@ -121,6 +136,14 @@ class PersonPace:
             self.mode_before = None
         if t < self.until:
             return Command()
+        if self.check_fingers:  # after the pause: did the fingers do it? (a press as the clock paused is lost)
+            gap = finger_gap(view)
+            if gap is not None and (gap < CLOSED_GAP_M) != self.closed:
+                self.presses_again += 1
+                self.until = t + 1.0
+                self.log.append((round(t, 2), f"the fingers did not {'close' if self.closed else 'open'}: A again"))
+                return Command((0.0, 0.0), {"gripper": 1})
+            self.check_fingers = False
         if self.hold is None and self.steering.index > LIFTED:
             if not status["subtasks"].get("grab"):
                 return Command()  # lifted: is the grab shown yet?
@@ -129,6 +152,8 @@ class PersonPace:
             self.log.append((round(t, 2), "hold"))
             return Command()
         command = self.steering.act(t, status, view)
+        if command.presses.get("gripper"):
+            self.closed, self.check_fingers = not self.closed, True
         if command.presses.get("mode"):
             self.mode_before = (status.get("mode"), t + 1.5)
         if self.steering.index != self.index:
@@ -218,18 +243,30 @@ def test_A_PERSON_AT_A_PERSONS_PACE_grabs_holds_20s_pours_and_disposes_under_mod
             time.sleep(0.1)
         cup = watcher.table().pose("/world/cup")[0]
         steering = ViaPointSteering(person_points(cup, watcher.table().pose(HAND)[1], scene, tip_depth),
-                                    tolerance_m=0.005, tolerance_rad=0.1, budget_s=60.0)
+                                    tolerance_m=0.005, budget_s=60.0)
         person = PersonPace(steering, np.random.default_rng(14))
 
         # the person at the pad, until the dispose shows and the hand is up again
         shown = page.evaluate(PAGE, [None, None])
         assert shown["trial"] and shown["mode"] == "translate XY", shown
         seen_at: dict[str, float] = {}
-        t0 = time.monotonic()
+        # the person's time is the trial's: while the page says the clock waits (the view or the
+        # pad away: a loaded machine's renderer), the world is frozen and the person waits too
+        t0 = last = time.monotonic()
+        t, steps, held_since = 0.0, 0, None
         while True:
-            t = time.monotonic() - t0
+            now = time.monotonic()
+            if shown["held"]:
+                held_since = held_since if held_since is not None else now
+            else:
+                t += now - last
+                if held_since is not None:
+                    log.append((round(t, 2), f"the page said the clock waited, {now - held_since:.1f} s"))
+                    held_since = None
+            last, steps = now, steps + 1
             view = fingertip_view(watcher.table(), offset)
-            command = person.act(t, {"mode": shown["mode"], "subtasks": shown["done"]}, view)
+            command = Command() if shown["held"] else person.act(
+                t, {"mode": shown["mode"], "subtasks": shown["done"]}, view)
             for name, n in command.presses.items():
                 for _ in range(n):
                     press(page, PAD[name])
@@ -243,12 +280,12 @@ def test_A_PERSON_AT_A_PERSONS_PACE_grabs_holds_20s_pours_and_disposes_under_mod
                 break
             assert shown["trial"], f"the trial ended first: {person.log + log}"
             assert t < TRIAL_S - 5, f"not done in time: shown {shown}; {person.log + log}"
-            time.sleep(max(0.0, STEP_S - (time.monotonic() - t0 - t)))
+            time.sleep(max(0.0, STEP_S - (time.monotonic() - now)))
         page.evaluate(PAGE, [0, 0])
-        done_s = time.monotonic() - clock_started
+        done_s, steps_per_s = time.monotonic() - clock_started, steps / (time.monotonic() - t0)
         page.screenshot(path=str(artifacts / "person-paced-done.png"))
         # the trial runs out its time: it is a completed trial, not an aborted one
-        page.wait_for_selector("#time-left", state="detached", timeout=(TRIAL_S + 30) * 1000)
+        page.wait_for_selector("#time-left", state="detached", timeout=(TRIAL_S - t + 180) * 1000)
         assert not errors, errors
     finally:
         if watcher is not None:
@@ -267,18 +304,21 @@ def test_A_PERSON_AT_A_PERSONS_PACE_grabs_holds_20s_pours_and_disposes_under_mod
             facts = {"status": trial.status.value, "outcome": trial.outcome and trial.outcome.value,
                      "grab_s": trial.grab_s, "pour_s": trial.pour_s, "dispose_s": trial.dispose_s,
                      "duration_s": trial.duration_s, "paused_s": trial.paused_s, "waited_s": trial.waited_s,
-                     "gripper_toggles": trial.gripper_toggles, "resets": trial.resets,
-                     "log": person.log + log, "done_s": round(done_s, 1),
+                     "gripper_toggles": trial.gripper_toggles, "presses_again": person.presses_again,
+                     "resets": trial.resets,
+                     "log": person.log + log, "done_s": round(done_s, 1), "steps_per_s": round(steps_per_s, 1),
                      "test_s": round(time.monotonic() - started, 1)}
             rows = list(storage.iter_samples(s, trial_ids=[trial.id]))
     finally:
         db.dispose()
-    print(json.dumps(facts, indent=1, default=str))
+    print("\n".join([json.dumps({k: v for k, v in facts.items() if k != "log"}, default=str),
+                     *(f"  {t:7.2f} s  {what}" for t, what in sorted(facts["log"]))]))
     assert trial.step_id == "c1.trial1" and facts["status"] == "completed", facts
     assert facts["outcome"] == "full", facts
     assert None not in (trial.grab_s, trial.pour_s, trial.dispose_s), facts
     assert trial.grab_s < trial.pour_s < trial.dispose_s, facts
-    assert trial.gripper_toggles == 2 and trial.resets == 0, facts  # closed once, opened once
+    # closed once, opened once (a press lost as the clock paused, made again, counts once)
+    assert trial.gripper_toggles == 2 and trial.resets == 0, facts
 
     hold = longest_still_run(rows, trial.grab_s, trial.pour_s)
     assert hold, facts
