@@ -17,14 +17,15 @@ GRIPPER_ACTUATOR = "actuator8"
 # creeps at v = R f / b, with the regularisation R proportional to (1 - d) / d / impratio
 # (d: the contact's impedance, solimp) and the damping b = 2 / (d timeconst) (solref).
 # Grasps below are those of tests/app/sim/test_grasp_hold.py, 20 s held still, where the
-# settings together let the cup slip at most 0.9 mm and tilt at most 2.8 degrees.
-#: tendon stiffness [N/m]: closed on a 6 cm cup, about 30 N per finger (the Franka Hand
-#: grips with up to 70 N); the Menagerie's 100 lets the cup slip out, 1000 let a cup that
-#: a finger had tipped before closing slip 5.4 mm
-GRIPPER_KP = 2000.0
-#: ratio of friction to normal impedance (elliptic cones), for every contact: 10 slipped
-#: 0.4 to 1.4 mm; 100 keeps the contents resting in the cup awake for 5.5 s instead of
-#: 2.5 s after a reset, which halves the physics speed of that time
+# settings together let the cup slip at most 0.9 mm and tilt at most 2 degrees.
+#: tendon stiffness [N/m]: closed on a 6 cm cup, about 22 N per finger (the Franka Hand
+#: grips with up to 70 N). The Menagerie's 100 lets the cup slip out; 1000 let a cup that
+#: a finger had tipped before closing slip 5.4 mm; 2000 squeezed that cup upright in the
+#: hand, 4.3 degrees in a minute (1500: 2.9)
+GRIPPER_KP = 1500.0
+#: ratio of friction to normal impedance (elliptic cones), for every contact: with 10 the
+#: cups slipped 0.5 to 1.4 mm; 100 keeps the contents resting in the cup awake for 5.5 s
+#: instead of 2.5 s after a reset, which halves the physics speed of that time
 IMPRATIO = 50.0
 #: Menagerie default class of the fingertip's large pad, which becomes the rubber pad
 PAD_CLASS = "fingertip_pad_collision_1"
@@ -33,8 +34,8 @@ PAD_SIZE = (0.004, 0.0065)
 #: its centre in the finger frame [m]: the face 0.5 mm proud of the four small pads
 PAD_POS = (0.0, 0.0035, 0.0445)
 #: contact dimensions: normal, two sliding, torsional. The pad touches the cup at one
-#: point, about which the cup can turn: with condim 3 it slipped up to 1.7 mm and tilted
-#: 3.6 degrees; rolling friction (condim 6) changed nothing measurable
+#: point, about which the cup can turn: with condim 3 it slipped up to 2.8 mm and tilted
+#: up to 4.8 degrees; rolling friction (condim 6) changed nothing measurable
 PAD_CONDIM = 4
 #: sliding, torsional [m] (a rubber patch of about 7.5 mm radius: 2/3 of it times 1.2)
 #: and rolling [m] friction
@@ -47,7 +48,7 @@ PAD_SOLREF = (0.005, 1.0)
 PAD_SOLIMP = (0.99, 0.999, 0.001, 0.5, 2.0)
 #: palm contact time constant [s], half the default: a palm pressed on the rim sinks a
 #: quarter as deep, so once lifted it pushes the cup less far through the pads (a grasp
-#: pressed 4 mm past the rim: 0.9 mm instead of 1.7 mm). Stiffer, with solimp 0.95, and
+#: pressed 4 mm past the rim: 0.9 mm instead of 1.8 mm). Stiffer, with solimp 0.95, and
 #: the scripted side grasp, whose palm presses the rim, lost its grab in 1 of 6 runs
 PALM_SOLREF = (0.01, 1.0)
 #: Franka joint velocity limits [rad/s]
