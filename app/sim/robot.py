@@ -1,5 +1,5 @@
 """The Menagerie Franka Panda as an editable MjSpec, with the settings that make
-the cup task hold (measured in a prototype, DESIGN.md section 3b, and for the
+the cup task hold (measured in a prototype, docs/design.md section 3b, and for the
 held cup in tests/app/sim/test_grasp_hold.py)."""
 
 from __future__ import annotations
