@@ -6,12 +6,14 @@ loopback (a temporary SQLite database; the tree's short protocol with two trials
 the first condition: ``first_trial_s``, then ``seconds``), with the 3-D view
 rendering and a virtual gamepad whose stick keeps moving (:mod:`bench.client_page`).
 Per run, a fresh participant and browser context, with or without CPU throttling
-(the DevTools protocol's ``Emulation.setCPUThrottlingRate``):
+(the DevTools protocol's ``Emulation.setCPUThrottlingRate``, sent to the page's
+renderer and to each frame of it that another process renders, such as a 3-D view
+on another site: throttling acts on one process):
 
 - start to first frame [s], trials 1 and 2: from the click on ``#start-trial`` to
-  the end of the first animation frame, in any frame of the page, with at least 80%
-  of the draw calls of the steady, fully loaded view (the median over the last 5 s
-  of trial 2, calibrated per run);
+  the end of the first animation frame, in any frame of the page (same-site or
+  not), with at least 80% of the draw calls of the steady, fully loaded view (the
+  median over the last 5 s of trial 2, or its last 5 frames, calibrated per run);
 - stale input [%], trial 2: the share of the trial's stored samples whose flags
   carry the stale-input bit (``app.live.sinks.FLAG_STALE_INPUT``), read from the
   tree's own CSV export (``teleop-study export``) after the run; also over the

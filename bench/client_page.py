@@ -1,14 +1,23 @@
 """One participant's page in chromium, measured from inside: the browser side of ``bench client``.
 
 An init script (:data:`PAGE_PROBE`, run by Playwright in every frame of the page, the
-3-D view's iframe included) counts WebGL draw calls and buckets them per animation
-frame (it wraps ``requestAnimationFrame``), so every rendered frame is recorded as
-(window, start, end [ms since the epoch, ``Date.now()``], draw calls) in the top
-window, where it survives an iframe that the page throws away. The same script
-records the time of each click on ``#start-trial`` and replaces
-``navigator.getGamepads`` with a virtual pad whose stick goes round a slow circle,
-computed from ``performance.now()`` when the page reads it (no page timer moves
-it); like a real browser, it reports the pad only after a button press.
+3-D view's iframe included, also when that iframe is on another site and rendered by a
+process of its own) counts WebGL draw calls and buckets them per animation frame (it
+wraps ``requestAnimationFrame``): every rendered frame is recorded as (start, end [ms
+since the epoch, ``Date.now()``], draw calls). Each window sends its frames to the bench
+about four times a second, and when it goes away, through a binding that Playwright
+exposes in every frame (:class:`FrameLog`): a cross-site frame cannot reach the top
+window's data, and an iframe that the page throws away takes its own with it. The same
+script records, in the top window, the time of each click on ``#start-trial``, and
+replaces ``navigator.getGamepads`` with a virtual pad whose stick goes round a slow
+circle, computed from ``performance.now()`` when the page reads it (no page timer moves
+it); like a real browser, it reports the pad only after a button press on the page, and
+then for the page's life. The bench presses it at the controller check and again before
+a Start when the page does not see it.
+
+CPU throttling (the DevTools protocol's ``Emulation.setCPUThrottlingRate``) acts on one
+renderer process: the page's, and each out-of-process frame's on its own, as soon as the
+frame has navigated (a 3-D view on another site would otherwise render at full speed).
 
 Nothing here knows how the page builds its view or sends its input: a frame "shows
 the scene" when it has at least :data:`SCENE_SHARE` of the draw calls of the steady,
@@ -18,40 +27,53 @@ fully loaded view (calibrated per run), and the input send rate counts the
 
 from __future__ import annotations
 
+import contextlib
 import json
 import re
 import time
 from dataclasses import dataclass, field
 from typing import Any
+from urllib.parse import urlsplit
 
 import httpx
 import numpy as np
 
 SCENE_SHARE = 0.8  # a frame with this share of the steady view's draw calls shows the scene
-CALIBRATION_S = 5.0  # the steady view: the last seconds of the long trial
+CALIBRATION_S = 5.0  # the steady view: the last seconds of the long trial ...
+CALIBRATION_FRAMES = 5  # ... or its last frames, when fewer came in those seconds
 VIEWPORT = (1280, 900)  # a participant's laptop screen [CSS px]
 STICK_PERIOD_S, STICK_RADIUS = 8.0, 0.8  # the virtual stick: a slow circle, well outside any deadzone
 
+BINDING = "__teleopBenchFrames"  # the bench's binding, in every frame of the page
 PAGE_PROBE = """
 (() => {
   const now = () => Date.now();
-  const top = (() => { try { return window.top.__teleopBench ? window.top : null; } catch (e) { return null; } })();
-  let sink = top ? top.__teleopBench : null;
-  if (window === window.top) {
-    sink = window.__teleopBench = { frames: [], starts: [], windows: 0 };
+  const isTop = window === window.top;
+  if (isTop) {
+    const mine = window.__teleopBench = { starts: [] };
     document.addEventListener("click", (e) => {
       const t = e.target;
-      if (t && t.closest && t.closest("#start-trial")) sink.starts.push(now());
+      if (t && t.closest && t.closest("#start-trial")) mine.starts.push(now());
     }, true);
   }
-  const win = sink ? sink.windows++ : -1;
-  // draw calls per animation frame: [window, start, end, draws], flat, in the top window
+  // draw calls per animation frame: [start, end, draws], flat, sent to the bench (BINDING)
+  const id = `${isTop ? "top" : "frame"}:${location.href}:${Math.random().toString(36).slice(2)}`;
+  let frames = [];
+  const send = () => {
+    if (!frames.length || typeof window.BINDING !== "function") return Promise.resolve();
+    const out = frames;
+    frames = [];
+    try { return Promise.resolve(window.BINDING(id, out)).catch(() => {}); } catch (e) { return Promise.resolve(); }
+  };
   let cur = { ts: null, start: 0, end: 0, draws: 0 };
-  const flush = () => { if (cur.draws > 0 && sink) sink.frames.push(win, cur.start, cur.end, cur.draws); };
+  const close = () => { if (cur.draws > 0) frames.push(cur.start, cur.end, cur.draws); cur.draws = 0; };
+  window.__teleopBenchFlush = () => send();  // what this window has recorded, now (the frame in progress stays)
+  setInterval(send, SEND_EVERY_MS);
+  window.addEventListener("pagehide", () => { close(); send(); });
   const raf = window.requestAnimationFrame.bind(window);
   window.requestAnimationFrame = function (cb) {
     return raf((ts) => {
-      if (ts !== cur.ts) { flush(); cur = { ts, start: now(), end: 0, draws: 0 }; }
+      if (ts !== cur.ts) { close(); cur = { ts, start: now(), end: 0, draws: 0 }; }
       return cb(ts);
     });
   };
@@ -65,9 +87,13 @@ PAGE_PROBE = """
       C.prototype[name] = function (...args) { onDraw(); return f.apply(this, args); };
     }
   }
-  // the virtual gamepad: the stick on a circle, read from the clock; button 0 held by press(ms)
+  // the virtual gamepad: the stick on a circle, read from the clock; button 0 held by press(ms);
+  // reported from the first press on this page on, as a browser does
   const pad = { connected: false, until: 0 };
-  window.__teleopBenchPad = { press(ms) { pad.connected = true; pad.until = performance.now() + ms; } };
+  window.__teleopBenchPad = {
+    press(ms) { pad.connected = true; pad.until = performance.now() + ms; },
+    get seen() { return pad.connected; },
+  };
   const read = () => {
     const t = performance.now();
     const a = 2 * Math.PI * t / (PERIOD_S * 1000);
@@ -83,7 +109,8 @@ PAGE_PROBE = """
     configurable: true, value: () => [pad.connected ? read() : null, null, null, null],
   });
 })();
-""".replace("PERIOD_S", repr(STICK_PERIOD_S)).replace("RADIUS", repr(STICK_RADIUS))
+""".replace("PERIOD_S", repr(STICK_PERIOD_S)).replace("RADIUS", repr(STICK_RADIUS)).replace(
+    "SEND_EVERY_MS", "250").replace("BINDING", BINDING)
 
 WEBGL_RENDERER = """() => {
   const gl = document.createElement("canvas").getContext("webgl2");
@@ -102,6 +129,8 @@ class Trial:
     end_ms: float = 0.0
     frames: list[tuple[int, float, float, int]] = field(default_factory=list)  # (window, start, end, draws)
     inputs: int = 0  # input messages sent between the click and the end
+    pad_presses: int = 0  # presses the page needed to see the pad, from just before the click to the end
+    frame_navigated_ms: float | None = None  # a frame of the page (the view) navigated first after the click
     error: str | None = None  # the trial did not end in time (its figures are then up to the give-up)
 
 
@@ -128,11 +157,86 @@ class InputCounter:
         return sum(1 for t in self.times if start_ms <= t * 1e3 <= end_ms)
 
 
+class FrameLog:
+    """The frames every window of the page has rendered, as the probe sends them through the
+    binding (:data:`BINDING`): (window, start, end [ms since the epoch], draw calls), in order of
+    arrival; a window is a document in a frame, numbered as it first reports."""
+
+    def __init__(self, context) -> None:
+        self.frames: list[tuple[int, float, float, int]] = []
+        self.windows: dict[str, int] = {}
+        context.expose_binding(BINDING, self._receive)
+
+    def _receive(self, source: Any, window: Any, flat: Any) -> None:
+        win = self.windows.setdefault(str(window), len(self.windows))
+        if not isinstance(flat, list):
+            return
+        for i in range(0, len(flat) - 2, 3):
+            self.frames.append((win, float(flat[i]), float(flat[i + 1]), int(flat[i + 2])))
+
+    def flush(self, page) -> None:
+        """Have every window of the page send what it has recorded (and wait until it arrived)."""
+        from playwright.sync_api import Error
+
+        for frame in page.frames:
+            with contextlib.suppress(Error):  # a frame that went away meanwhile
+                frame.evaluate("() => window.__teleopBenchFlush ? window.__teleopBenchFlush() : null")
+
+    def between(self, start_ms: float, end_ms: float) -> list[tuple[int, float, float, int]]:
+        """The frames that ended between ``start_ms`` and ``end_ms``, in order of their end."""
+        return sorted((f for f in self.frames if start_ms <= f[2] <= end_ms), key=lambda f: (f[2], f[0]))
+
+
+class Throttle:
+    """CPU throttling at ``rate`` (1: none) for the page's renderer and, as each frame of the page
+    navigates, for every frame that a process of its own renders (``Emulation.setCPUThrottlingRate``
+    acts on one renderer process). Records the hosts of those out-of-process frames either way."""
+
+    def __init__(self, context, page, rate: float) -> None:
+        self.context, self.page, self.rate = context, page, rate
+        self.sessions: list[Any] = []
+        self.out_of_process: list[str] = []  # host:port of each out-of-process frame, as it navigated
+        self.navigations: list[float] = []  # when a frame of the page (not the page) navigated [ms since the epoch]
+        if rate != 1:
+            self._throttle(context.new_cdp_session(page))
+        page.on("framenavigated", self._navigated)
+
+    def _throttle(self, session) -> None:
+        session.send("Emulation.setCPUThrottlingRate", {"rate": self.rate})
+        self.sessions.append(session)
+
+    def _navigated(self, frame) -> None:
+        if frame == self.page.main_frame or frame.url in ("", "about:blank"):
+            return
+        self.navigations.append(time.time() * 1e3)
+        from playwright.sync_api import Error
+
+        try:
+            session = self.context.new_cdp_session(frame)
+        except Error:  # rendered by its parent's process, throttled with it
+            return
+        self.out_of_process.append(urlsplit(frame.url).netloc)
+        if self.rate != 1:
+            self._throttle(session)
+        else:
+            session.detach()
+
+
 def press_pad(page, ms: float = 400.0) -> None:
-    """Hold the virtual pad's button 0 for ``ms`` and wait until it is released (the browser
-    then reports the pad)."""
+    """Hold the virtual pad's button 0 for ``ms`` on the page and wait until it is released (the
+    browser then reports the pad, for the page's life)."""
     page.evaluate(f"window.__teleopBenchPad.press({ms})")
     page.wait_for_timeout(ms + 300)
+
+
+def pad_seen(page) -> bool:
+    """Whether the page's browser reports the virtual pad (a press on this document was made)."""
+    from playwright.sync_api import Error
+
+    try:
+        return bool(page.evaluate("() => Boolean(window.__teleopBenchPad && window.__teleopBenchPad.seen)"))
+    except Error:  # between two documents
+        return False
 
 
 def reach_start(page, timeout_s: float = 120.0) -> None:
@@ -163,15 +267,22 @@ def reach_start(page, timeout_s: float = 120.0) -> None:
                        f"{page.locator('main').inner_text()[:300]!r}")
 
 
-def run_trial(page, http: httpx.Client, token: str, inputs: InputCounter, timeout_s: float) -> Trial:
-    """Press Start and wait until the server says the trial is over (the page's events are
-    handled while waiting); after ``timeout_s`` give up, with the page's words as the error."""
+def run_trial(page, http: httpx.Client, token: str, inputs: InputCounter, frames: FrameLog,
+              timeout_s: float) -> Trial:
+    """Press Start (the pad pressed first if the page does not see it: its clock waits for a
+    controller) and wait until the server says the trial is over (the page's events are handled
+    while waiting; a page that lost the pad, a new document, gets a press again); after
+    ``timeout_s`` give up, with the page's words as the error."""
     state = http.get(f"/api/p/{token}/state").json()
     step_id = state["step"]["id"]
+    presses = 0
+    if not pad_seen(page):
+        press_pad(page)
+        presses += 1
     starts = page.evaluate("window.__teleopBench.starts.length")
-    n_frames = page.evaluate("window.__teleopBench.frames.length")
     page.click("#start-trial")
     deadline, seen_running, error = time.monotonic() + timeout_s, False, None
+    checked = time.monotonic()
     while True:
         page.wait_for_timeout(200)
         s = http.get(f"/api/p/{token}/state").json()
@@ -179,26 +290,33 @@ def run_trial(page, http: httpx.Client, token: str, inputs: InputCounter, timeou
             seen_running = True
         elif seen_running or (s.get("step") or {}).get("id") != step_id:
             break
+        if time.monotonic() - checked > 1.0:
+            checked = time.monotonic()
+            if not pad_seen(page):
+                press_pad(page)
+                presses += 1
         if time.monotonic() > deadline:
             words = " ".join(page.locator("main").inner_text().split())
             error = (f"trial {step_id} did not end within {timeout_s:g} s of its start (running: {seen_running}); "
                      f"the page says: {words[:500]!r}")
             break
     end_ms = time.time() * 1e3
-    click_ms = page.evaluate(f"window.__teleopBench.starts[{starts}]")
-    flat = page.evaluate(f"window.__teleopBench.frames.slice({n_frames})")
-    frames = [(int(flat[i]), float(flat[i + 1]), float(flat[i + 2]), int(flat[i + 3]))
-              for i in range(0, len(flat) - 3, 4)]
-    trial = Trial(step_id=step_id, click_ms=float(click_ms), end_ms=end_ms,
-                  frames=[f for f in frames if f[2] >= click_ms and f[2] <= end_ms])
+    frames.flush(page)
+    click_ms = float(page.evaluate(f"window.__teleopBench.starts[{starts}]"))
+    trial = Trial(step_id=step_id, click_ms=click_ms, end_ms=end_ms, frames=frames.between(click_ms, end_ms))
     trial.inputs = inputs.between(trial.click_ms, end_ms)
+    trial.pad_presses = presses
     trial.error = error
     return trial
 
 
 def steady_draws(trial: Trial) -> float | None:
-    """The fully loaded view's draw calls per frame: the median of the trial's last seconds."""
+    """The fully loaded view's draw calls per frame: the median of the trial's last seconds, or
+    of its last :data:`CALIBRATION_FRAMES` frames when fewer came in them (a loaded machine's
+    software WebGL can take seconds per frame)."""
     tail = [f[3] for f in trial.frames if f[2] >= trial.end_ms - CALIBRATION_S * 1e3]
+    if len(tail) < CALIBRATION_FRAMES:
+        tail = [f[3] for f in trial.frames[-CALIBRATION_FRAMES:]]
     return float(np.median(tail)) if tail else None
 
 
@@ -211,10 +329,16 @@ def trial_figures(trial: Trial, threshold: float | None) -> dict[str, Any]:
         "first_frame_s": None if shown is None else round((shown[2] - trial.click_ms) / 1e3, 3),
         "first_frame_at_ms": None if shown is None else shown[2],
         "error": trial.error, "frames": len(trial.frames), "inputs": trial.inputs,
+        "pad_presses": trial.pad_presses, "windows": len({f[0] for f in trial.frames}), "click_ms": trial.click_ms,
+        # the server's part of a new view: from the click until the page opened the view (None: kept open)
+        "frame_navigated_s": None if trial.frame_navigated_ms is None
+        else round((trial.frame_navigated_ms - trial.click_ms) / 1e3, 3),
         "send_rate_hz": round(trial.inputs / seconds, 2),
         "render_fps_trial": round(len(trial.frames) / seconds, 2),
-        # the first frames after Start: (s after the click, draw calls), to see how the view came up
-        "first_frames": [(round((f[2] - trial.click_ms) / 1e3, 3), f[3]) for f in trial.frames[:12]],
+        # how long a frame holds its renderer: its first callback to its last draw call [ms], median
+        "frame_ms_median": round(float(np.median([f[2] - f[1] for f in trial.frames])), 1) if trial.frames else None,
+        # the first frames after Start: (s after the click, draw calls, window), to see how the view came up
+        "first_frames": [(round((f[2] - trial.click_ms) / 1e3, 3), f[3], f[0]) for f in trial.frames[:12]],
     }
     if shown is not None:
         after = [f for f in trial.frames if f[2] >= shown[2]]
@@ -232,26 +356,28 @@ def measure_participant(browser, url: str, link: str, token: str, *, throttle: f
     window of ``viewport`` (width, height) [CSS px] (software WebGL's cost grows with the pixels).
     Returns the per-trial figures (the samples are judged later, from the export)."""
     context = browser.new_context(viewport={"width": viewport[0], "height": viewport[1]})
+    frames = FrameLog(context)  # the binding first: the probe finds it in every new document
     context.add_init_script(PAGE_PROBE)
     context.set_default_timeout(60_000)
     try:
         page = context.new_page()
-        if throttle != 1:
-            cdp = context.new_cdp_session(page)
-            cdp.send("Emulation.setCPUThrottlingRate", {"rate": throttle})
+        throttled = Throttle(context, page, throttle)
         inputs = InputCounter(page)
         page.goto(link)
         trials = []
         with httpx.Client(base_url=url, timeout=30.0) as http:
             for seconds in trial_s:
                 reach_start(page, timeout_s)
-                trials.append(run_trial(page, http, token, inputs, seconds + timeout_s))
+                trials.append(run_trial(page, http, token, inputs, frames, seconds + timeout_s))
+                trials[-1].frame_navigated_ms = next(
+                    (t for t in throttled.navigations if trials[-1].click_ms <= t <= trials[-1].end_ms), None)
                 if trials[-1].error:  # the next trial cannot start
                     break
         steady = steady_draws(trials[-1]) or steady_draws(trials[0])
         threshold = None if steady is None else SCENE_SHARE * steady
         return {"throttle": throttle, "viewport": list(viewport), "steady_draws": steady,
                 "scene_threshold_draws": threshold, "error": next((t.error for t in trials if t.error), None),
+                "out_of_process_frames": sorted(set(throttled.out_of_process)), "windows": len(frames.windows),
                 "trials": [trial_figures(t, threshold) for t in trials]}
     finally:
         context.close()

@@ -8,7 +8,14 @@ from pathlib import Path
 
 import pytest
 
-from bench.client_page import PAGE_PROBE, Trial, trial_figures
+from bench.client_page import (
+    BINDING,
+    PAGE_PROBE,
+    FrameLog,
+    Trial,
+    steady_draws,
+    trial_figures,
+)
 
 
 def test_a_scene_frame_is_the_first_with_enough_draw_calls_after_start():
@@ -22,10 +29,38 @@ def test_a_scene_frame_is_the_first_with_enough_draw_calls_after_start():
     assert trial_figures(trial, threshold=None)["first_frame_s"] is None
 
 
+def test_the_steady_view_is_calibrated_on_the_last_frames_when_a_slow_renderer_draws_few():
+    slow = Trial("c1.trial2", click_ms=0.0, end_ms=30000.0,
+                 frames=[(0, t - 10, t, 177) for t in (2000, 9000, 16000, 23000)] + [(0, 23990, 24000, 60)])
+    assert steady_draws(slow) == 177  # no frame in the last 5 s: the last 5 frames
+    fast = Trial("c1.trial2", click_ms=0.0, end_ms=10000.0, frames=[(0, t - 10, t, 100 + t // 1000)
+                                                                    for t in range(100, 10000, 100)])
+    assert steady_draws(fast) == pytest.approx(107, abs=1)  # the last 5 s
+    assert steady_draws(Trial("c1.trial2", click_ms=0.0, end_ms=1.0)) is None
+
+
 def test_the_probe_wraps_draw_calls_frames_and_the_gamepad():
     for name in ("drawElements", "drawArrays", "drawElementsInstanced", "requestAnimationFrame",
-                 "getGamepads", "#start-trial"):
+                 "getGamepads", "#start-trial", f"window.{BINDING}(", "pagehide"):
         assert name in PAGE_PROBE
+    assert "window.top.__" not in PAGE_PROBE  # a cross-site frame cannot reach the top window's data
+
+
+def test_frames_from_every_window_arrive_through_the_binding_in_order_of_their_end():
+    class Context:
+        def expose_binding(self, name, callback):
+            self.bindings = {name: callback}
+
+    context = Context()
+    log = FrameLog(context)
+    send = context.bindings[BINDING]
+    send({"frame": None}, "frame:view-1", [100, 150, 177, 300, 350, 177])  # (start, end, draws) flat
+    send({"frame": None}, "top:page", [120, 130, 2])
+    send({"frame": None}, "frame:view-1", [400, 450, 178, 500])  # an incomplete triple is dropped
+    assert log.windows == {"frame:view-1": 0, "top:page": 1}
+    assert log.between(130, 450) == [(1, 120.0, 130.0, 2), (0, 100.0, 150.0, 177), (0, 300.0, 350.0, 177),
+                                      (0, 400.0, 450.0, 178)]
+    assert log.between(151, 349) == []
 
 
 @pytest.mark.slow
@@ -47,6 +82,7 @@ def test_a_short_client_run_reports_sane_figures(tmp_path: Path, capsys):
     (run,) = result["measured"]["runs"]
     assert run["error"] is None, run["error"]
     assert run["throttle"] == 1 and run["steady_draws"] > 10  # the robot and the table are many meshes
+    assert run["windows"] >= 1 and isinstance(run["out_of_process_frames"], list)
     first, second = run["trials"]
     assert first["first_frame_s"] is not None and 0 < first["first_frame_s"] < first["seconds"]
     assert second["first_frame_s"] is not None and 0 < second["first_frame_s"] < second["seconds"]
