@@ -13,6 +13,7 @@ from app import storage
 from app.config import Settings
 from app.db import Database
 from app.db.models import AdminUser
+from app.services import repair
 from app.services.flow import Flow
 from study_protocol import Protocol, assign, bundled_protocols, parse_protocol
 
@@ -69,6 +70,7 @@ def condition_plan(protocol: Protocol, enrolment_index: int) -> storage.Conditio
 
 
 def recover(db: Database, flow: Flow) -> list[int]:
-    """Trials a killed server left running become interrupted (their samples stay)."""
+    """Trials a killed server left running become interrupted (their samples stay), and
+    half-written sessions are repaired (:mod:`app.services.repair`)."""
     with db.session() as s:
-        return flow.recover(s)
+        return repair.recover(s, flow)

@@ -4,9 +4,9 @@ The protocol's rules (``study_protocol``) decide what may happen next; this
 module carries an allowed step out and records it: every transition is a
 ``session`` event (action and step), so the state is rebuilt by replaying them
 (:func:`study_protocol.replay`) after a restart, and the trials, answers and
-condition runs are written through ``app.storage``. Each participant has a lock,
-so a double click, two tabs or the trial's end racing a request cannot apply
-two transitions at once.
+condition runs are written through ``app.storage``, in the same transaction as
+that event. Each participant has a lock, so a double click, two tabs or the
+trial's end racing a request cannot apply two transitions at once.
 """
 
 from __future__ import annotations
@@ -41,6 +41,16 @@ class Where:
     @property
     def step(self) -> Step | None:
         return None if self.state.step is None else self.plan.step(self.state.step)
+
+
+@dataclass(frozen=True)
+class StartedTrial:
+    """A started trial step: the state after it, the trial's id, and whether it was started
+    now (False: a retry found it running already)."""
+
+    where: Where
+    trial_id: int
+    new: bool
 
 
 class ProtocolCache:
@@ -97,27 +107,49 @@ class Flow:
         return self.protocols.get(db, participant.study_id)
 
     # --- transitions ----------------------------------------------------------------------
-    def _record(self, db: Session, participant: Participant, where: Where, action: str,
+    # Each step is one transaction (storage.transaction): its data rows and the session event
+    # its state is replayed from commit together or not at all, so a failure anywhere (the
+    # database gone, the process killed) leaves the step undone and it can simply be tried
+    # again. A retry of a step that did commit (its answer was lost on the way) changes
+    # nothing and answers with the current state.
+    def record(self, db: Session, participant: Participant, where: Where, action: str,
                 step_id: str | None, trial_id: int | None = None) -> Where:
-        """Check the transition against the rules, then store it as a session event."""
+        """Check the transition against the rules, then stage it as a session event (the
+        steps below, and the start-up repair, call it inside their transaction)."""
         state = apply(where.plan, where.state, action, step_id)
         payload = {"action": action} if step_id is None else {"action": action, "step": step_id}
         storage.add_event(db, participant_id=participant.id, kind=SESSION_EVENT, payload=payload,
                           trial_id=trial_id)
         return Where(where.plan, state)
 
+    @staticmethod
+    def _passed(where: Where, step_id: str) -> bool:
+        """Whether the session is past ``step_id`` (a retried step that already happened)."""
+        if where.state.status == "complete":
+            return True
+        if step_id not in where.plan.step_ids or where.state.step is None:
+            return False
+        return where.plan.index(step_id) < where.plan.index(where.state.step)
+
     def consent(self, db: Session, participant: Participant) -> Where:
-        with self.lock(participant.id):
+        with self.lock(participant.id), storage.transaction(db):
             where = self.where(db, participant)
-            out = self._record(db, participant, where, "consent", "consent")
+            if self._passed(where, "consent"):
+                return where
+            out = self.record(db, participant, where, "consent", "consent")
             storage.set_participant_status(db, participant_id=participant.id,
                                            status=storage.ParticipantStatus.active)
             return out
 
-    def start_trial(self, db: Session, participant: Participant, step_id: str) -> tuple[Where, int]:
-        """Start the current trial step; returns the new state and the stored trial's id."""
-        with self.lock(participant.id):
+    def start_trial(self, db: Session, participant: Participant, step_id: str) -> StartedTrial:
+        """Start the current trial step: the new state and the stored trial's id. A retry
+        while that trial runs starts nothing and returns it with ``new`` False."""
+        with self.lock(participant.id), storage.transaction(db):
             where = self.where(db, participant)
+            if where.state.running and where.state.step == step_id:
+                running = storage.running_trial(db, participant_id=participant.id)
+                if running is not None and running.step_id == step_id:
+                    return StartedTrial(where, running.id, new=False)
             apply(where.plan, where.state, "start_trial", step_id)  # refuse before writing anything
             step = where.plan.step(step_id)
             run = storage.condition_run(db, participant_id=participant.id, condition_id=step.condition_id)
@@ -125,7 +157,8 @@ class Flow:
                 storage.start_condition(db, condition_run_id=run.id)
             trial = storage.start_trial(db, condition_run_id=run.id, step_id=step_id,
                                         trial_index=step.trial_index, kind=step.trial_kind)
-            return self._record(db, participant, where, "start_trial", step_id, trial.id), trial.id
+            out = self.record(db, participant, where, "start_trial", step_id, trial.id)
+            return StartedTrial(out, trial.id, new=True)
 
     def end_trial(self, db: Session, participant: Participant, trial_id: int, *, completed: bool,
                   resets: int, gripper_toggles: int, subtasks: dict[str, float | None],
@@ -134,7 +167,7 @@ class Flow:
         """Store a trial's end: ``completed`` moves on, otherwise (aborted) the trial repeats.
         active_s, paused_s, waited_s: the live clock's times [s] (None: not measured, as
         for a trial that never ran; the duration is then the wall time)."""
-        with self.lock(participant.id):
+        with self.lock(participant.id), storage.transaction(db):
             where = self.where(db, participant)
             trial = storage.get_trial(db, trial_id=trial_id)
             if trial.status is not storage.TrialStatus.running:
@@ -148,48 +181,52 @@ class Flow:
                                  outcome=outcome, active_s=active_s, paused_s=paused_s, waited_s=waited_s)
             if where.state.running and where.state.step == trial.step_id:
                 action = "finish_trial" if completed else "interrupt_trial"
-                return self._record(db, participant, where, action, trial.step_id, trial_id)
+                return self.record(db, participant, where, action, trial.step_id, trial_id)
             return where
 
     def submit(self, db: Session, participant: Participant, step_id: str, answers: dict) -> Where:
-        """Validate and store the answers of the current questionnaire step."""
-        with self.lock(participant.id):
+        """Validate and store the answers of the current questionnaire step. The same answers
+        again (a retry) are a no-op; other answers to a step already passed are refused."""
+        with self.lock(participant.id), storage.transaction(db):
             where = self.where(db, participant)
+            if self._passed(where, step_id) and where.plan.step(step_id).kind == "questionnaire":
+                step = where.plan.step(step_id)
+                stored = storage.submitted_answers(db, participant_id=participant.id,
+                                                   condition_id=step.condition_id, instrument=step.instrument)
+                if stored is not None and stored == validate_response(step.instrument, answers):
+                    return where
             apply(where.plan, where.state, "submit_questionnaire", step_id)
             step = where.plan.step(step_id)
             checked = validate_response(step.instrument, answers)
             storage.save_questionnaire(db, participant_id=participant.id, condition_id=step.condition_id,
                                        instrument=step.instrument, answers=checked)
-            out = self._record(db, participant, where, "submit_questionnaire", step_id)
-            following = out.step
-            if following is None or following.condition_id != step.condition_id:
-                run = storage.condition_run(db, participant_id=participant.id, condition_id=step.condition_id)
-                storage.finish_condition(db, condition_run_id=run.id)
+            out = self.record(db, participant, where, "submit_questionnaire", step_id)
+            self.close_condition_if_left(db, participant, step, out)
             return out
 
+    @staticmethod
+    def close_condition_if_left(db: Session, participant: Participant, step: Step, where: Where) -> None:
+        """Record the condition's end when the session has left it after ``step``."""
+        following = where.step
+        if following is None or following.condition_id != step.condition_id:
+            run = storage.condition_run(db, participant_id=participant.id, condition_id=step.condition_id)
+            storage.finish_condition(db, condition_run_id=run.id)
+
     def finish(self, db: Session, participant: Participant) -> Where:
-        with self.lock(participant.id):
+        with self.lock(participant.id), storage.transaction(db):
             where = self.where(db, participant)
-            out = self._record(db, participant, where, "finish", "final")
+            if where.state.status == "complete":
+                return where
+            out = self.record(db, participant, where, "finish", "final")
             storage.set_participant_status(db, participant_id=participant.id,
                                            status=storage.ParticipantStatus.completed)
             return out
 
     def withdraw(self, db: Session, participant: Participant, reason: str | None = None) -> Where:
-        with self.lock(participant.id):
+        with self.lock(participant.id), storage.transaction(db):
             where = self.where(db, participant)
-            out = self._record(db, participant, where, "withdraw", None)
-            storage.withdraw(db, participant_id=participant.id, reason=reason)
-            return out
-
-    def recover(self, db: Session) -> list[int]:
-        """At start: trials left running by a stopped server become interrupted, and their
-        sessions offer the same trial again as a new attempt. Returns the trial ids."""
-        trials = storage.mark_interrupted_trials(db)
-        for trial in trials:
-            participant = trial.condition_run.participant
-            with self.lock(participant.id):
-                where = self.where(db, participant)
-                if where.state.running and where.state.step == trial.step_id:
-                    self._record(db, participant, where, "interrupt_trial", trial.step_id, trial.id)
-        return [t.id for t in trials]
+            if where.state.status != "withdrawn":
+                where = self.record(db, participant, where, "withdraw", None)
+            if participant.status is not storage.ParticipantStatus.withdrawn:
+                storage.withdraw(db, participant_id=participant.id, reason=reason)
+            return where

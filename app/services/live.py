@@ -111,11 +111,15 @@ class LiveHub:
         """Record the start (the rules refuse a wrong step before anything runs), then run it."""
         protocol = self.flow.protocol(db, participant)
         where = self.flow.where(db, participant)
-        apply(where.plan, where.state, "start_trial", step_id)  # a wrong step is refused before any work
+        if not (where.state.running and where.state.step == step_id):  # else a retry: answered below
+            apply(where.plan, where.state, "start_trial", step_id)  # a wrong step is refused before any work
         step = where.plan.step(step_id)
         live_condition = self.conditions.live(protocol.condition(step.condition_id))
         runtime = self.runtime(participant.id)
-        where, trial_id = self.flow.start_trial(db, participant, step_id)
+        started = self.flow.start_trial(db, participant, step_id)
+        if not started.new:  # a double click, or a retry whose answer was lost: the trial runs already
+            return started.where
+        where, trial_id = started.where, started.trial_id
         self._trial[participant.id] = trial_id
         try:
             rules = protocol.clock

@@ -1,13 +1,16 @@
 """The storage layer: every write to the database goes through these keyword-only functions.
 
 Each function takes a SQLAlchemy ``Session`` first (from ``Database.session()``,
-or the request's ``SessionDep``), commits its own writes, and raises a
+or the request's ``SessionDep``), commits its own writes (inside a
+:func:`transaction` block it only stages them, and the block commits them all
+at once), and raises a
 :class:`~app.storage.errors.StorageError` subclass with a message a person can
 act on. :class:`SampleWriter` is the exception: it owns its connections and
 writes the control loop's samples from a background thread.
 """
 
 from app.db.enums import Outcome, ParticipantStatus, TrialKind, TrialStatus
+from app.storage._common import transaction
 from app.storage.admins import (
     authenticate_admin, admin_by_session_token, count_failed_logins, create_admin,
     create_login_session, end_login_session, ensure_admin, record_login_attempt,
@@ -23,7 +26,9 @@ from app.storage.participants import (
     get_participant, list_participants, participant_by_code, participant_by_token,
     participant_code, rotate_token, set_participant_status, start_condition, withdraw,
 )
-from app.storage.questionnaires import has_submitted, list_questionnaires, save_questionnaire
+from app.storage.questionnaires import (
+    has_submitted, list_questionnaires, save_questionnaire, submitted_answers,
+)
 from app.storage.samples import (
     SAMPLE_COLUMNS, Sample, SampleWriter, WriterState, WriterStatus, count_samples, iter_samples,
 )
@@ -49,5 +54,6 @@ __all__ = [
     "mark_interrupted_trials", "new_token", "override_outcome", "participant_by_code",
     "participant_by_token", "participant_code", "record_login_attempt", "rotate_token",
     "running_trial", "save_questionnaire", "set_participant_status", "start_condition",
-    "start_trial", "study_by_name", "study_trials", "verify_token", "withdraw",
+    "start_trial", "study_by_name", "study_trials", "submitted_answers", "transaction", "verify_token",
+    "withdraw",
 ]

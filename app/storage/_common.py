@@ -27,23 +27,63 @@ def get_or_raise(session: Session, model: type[M], row_id: int, what: str) -> M:
     return row
 
 
+#: ``session.info`` key: how many :func:`transaction` blocks the session is in
+_TRANSACTION_DEPTH = "teleop_study.transaction_depth"
+
+
+@contextmanager
+def transaction(session: Session) -> Iterator[None]:
+    """Make every storage write inside the block one transaction: all of it or none.
+
+    The storage functions called inside only stage (flush) their writes; the
+    outermost block commits once at its end and rolls everything back on any
+    error. This is how one protocol step (its data rows and the session event its
+    state is replayed from) is stored atomically. Blocks nest: an inner one joins
+    the outer transaction.
+    """
+    depth = session.info.get(_TRANSACTION_DEPTH, 0)
+    session.info[_TRANSACTION_DEPTH] = depth + 1
+    try:
+        yield
+        if depth == 0:
+            session.commit()
+    except BaseException:
+        if depth == 0:
+            session.rollback()
+        raise
+    finally:
+        session.info[_TRANSACTION_DEPTH] = depth
+
+
+def in_transaction(session: Session) -> bool:
+    """Whether a :func:`transaction` block holds the session (writes stage, not commit)."""
+    return session.info.get(_TRANSACTION_DEPTH, 0) > 0
+
+
 @contextmanager
 def committing(session: Session, conflict: str | None = None) -> Iterator[None]:
-    """Commit what the block adds; roll back on any error.
+    """Commit what the block adds; roll back on any error. Inside a :func:`transaction`,
+    only flush (constraints are checked now) and leave commit and rollback to it.
 
     An :class:`IntegrityError` (a unique or foreign-key constraint) becomes a
     :class:`ConflictError` with the message ``conflict`` when one is given.
     """
+    staged = in_transaction(session)
     try:
         yield
-        session.commit()
+        if staged:
+            session.flush()
+        else:
+            session.commit()
     except IntegrityError as exc:
-        session.rollback()
+        if not staged:
+            session.rollback()
         if conflict is None:
             raise
         raise ConflictError(f"{conflict} ({first_line(exc.orig or exc)})") from exc
     except BaseException:
-        session.rollback()
+        if not staged:
+            session.rollback()
         raise
 
 

@@ -41,14 +41,14 @@ def save_questionnaire(
     response = QuestionnaireResponse(
         participant_id=participant_id, condition_id=run.condition_id, instrument=instrument,
         answers=checked, submitted_at=aware(submitted_at, "submission time"))
+    # read now: after a failed write inside a transaction the rows cannot be loaded again
+    duplicate = (f"participant {participant.code} has already submitted {instrument} for condition "
+                 f"{run.condition_id!r} (position {run.position}); a second submission is refused")
     try:
         with committing(session):
             session.add(response)
     except IntegrityError as exc:
-        raise DuplicateSubmissionError(
-            f"participant {participant.code} has already submitted {instrument} for condition "
-            f"{run.condition_id!r} (position {run.position}); a second submission is refused"
-        ) from exc
+        raise DuplicateSubmissionError(duplicate) from exc
     return response
 
 
@@ -79,7 +79,14 @@ def list_questionnaires(session: Session, *, participant_id: int) -> list[Questi
 def has_submitted(session: Session, *, participant_id: int, condition_id: str,
                   instrument: str) -> bool:
     """Whether this instrument was answered for this condition already."""
-    return session.scalars(select(QuestionnaireResponse.id).where(
+    return submitted_answers(session, participant_id=participant_id, condition_id=condition_id,
+                             instrument=instrument) is not None
+
+
+def submitted_answers(session: Session, *, participant_id: int, condition_id: str,
+                      instrument: str) -> dict[str, float | int] | None:
+    """The stored answers of this instrument for this condition, or None if not answered."""
+    return session.scalars(select(QuestionnaireResponse.answers).where(
         QuestionnaireResponse.participant_id == participant_id,
         QuestionnaireResponse.condition_id == condition_id,
-        QuestionnaireResponse.instrument == instrument)).first() is not None
+        QuestionnaireResponse.instrument == instrument)).first()

@@ -94,8 +94,9 @@ def test_protocol_transitions_are_checked_over_http(app_client):
     token = enrol(client)["token"]
     r = client.post(f"/api/p/{token}/trials/c1.trial1/start")
     assert r.status_code == 409 and "consent" in r.json()["detail"]
-    assert client.post(f"/api/p/{token}/consent").status_code == 200
+    first = client.post(f"/api/p/{token}/consent")
+    assert first.status_code == 200
     r = client.post(f"/api/p/{token}/consent")
-    assert r.status_code == 409  # no double submission
+    assert r.status_code == 200 and r.json() == first.json()  # a retried step changes nothing
     r = client.post(f"/api/p/{token}/questionnaires/c1.nasa_tlx", json={"answers": {}})
     assert r.status_code == 409  # no skipping the trials
