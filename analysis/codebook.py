@@ -101,7 +101,8 @@ EVENTS: tuple[Column, ...] = (
                              "withdrawn, clock_start (the trial's clock started: payload waited_s), "
                              "pause and resume (payload reason: experimenter or page; t, the trial "
                              "time; paused_s so far), page_warning (payload kind render_fps or "
-                             "stale_input, value, limit), ...)"),
+                             "stale_input, value, limit), session_closed (the live session was "
+                             "closed: payload reason, trial_id of a trial it ended), ...)"),
     _c("condition", "string", "", "condition of the event's trial (empty: not about a trial)"),
     _c("position", "integer", "", "position of that condition"),
     _c("trial_index", "integer", "", "trial number of the event's trial"),

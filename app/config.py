@@ -10,7 +10,10 @@
 | ``TELEOP_STUDY_ENV`` | ``production``; ``development`` also accepts a weak admin password |
 | ``TELEOP_STUDY_MAP_ROOT`` | the project folder: a condition's ``map: maps/noah`` is relative to it |
 | ``TELEOP_STUDY_PROTOCOL`` | ``default``: the protocol of the study made at the first start |
+| ``TELEOP_STUDY_DATABASE_STATEMENT_TIMEOUT_S`` | ``10``: PostgreSQL cancels a statement of the server (a lock wait included) after this [s] |
 | ``TELEOP_STUDY_LIVE_WORKERS`` | ``true``: each live session in a worker process of its own (``false``: threads of the server) |
+| ``TELEOP_STUDY_LIVE_IDLE_CLOSE_S`` | ``60``: a live session whose page has gone this long [s], outside a trial, is closed |
+| ``TELEOP_STUDY_LIVE_AWAY_CLOSE_S`` | ``600``: the same with a trial running (it ends as aborted and is offered again) |
 
 A well-known or short admin password ("admin", "changeme"...) is refused outside
 development. Left unset, one is generated at the first start, printed once, and
@@ -65,7 +68,12 @@ class Settings(BaseSettings):
     map_root: Path = PROJECT_ROOT
     protocol: str = Field("default", min_length=1)  # a bundled protocol name or a YAML file
     database_wait_s: float = Field(30.0, ge=0)  # how long the start waits for the database to answer
+    # PostgreSQL cancels a server's statement (a lock wait included) after this [s]: a 503, not a hang
+    database_statement_timeout_s: float = Field(10.0, gt=0)
     live_workers: bool = True  # one process per live session (app.live.worker): the loops use every core
+    # a live session whose page has gone (no socket) this long [s] is closed and its worker ends:
+    live_idle_close_s: float = Field(60.0, gt=0)  # outside a trial
+    live_away_close_s: float = Field(600.0, gt=0)  # with a trial running (its clock held meanwhile)
 
     @property
     def is_development(self) -> bool:

@@ -27,6 +27,7 @@ from app.services.conditions import StudyConditions
 from app.storage.errors import MigrationError
 from app.services.demos import DemoStore
 from app.services.flow import Flow
+from app.services.abandoned import AbandonPolicy
 from app.services.live import LiveHub
 from app.startup import ensure_admin_account, ensure_default_study, recover
 
@@ -51,7 +52,7 @@ def migrate_when_reachable(url: str, wait_s: float) -> None:
 def build_context(settings: Settings) -> ServerContext:
     """Everything the server holds, ready to serve."""
     migrate_when_reachable(settings.database_url, settings.database_wait_s)
-    db = Database(settings.database_url)
+    db = Database(settings.database_url, statement_timeout_s=settings.database_statement_timeout_s)
     flow = Flow()
     recover(db, flow)
     ensure_admin_account(db, settings)
@@ -60,7 +61,9 @@ def build_context(settings: Settings) -> ServerContext:
     with db.session() as s:
         conditions.check(flow.protocols.get(s, study_id))
     return ServerContext(settings=settings, db=db, flow=flow, conditions=conditions,
-                         live=LiveHub(db, flow, conditions, workers=settings.live_workers), study_id=study_id,
+                         live=LiveHub(db, flow, conditions, workers=settings.live_workers,
+                                      abandon=AbandonPolicy(settings.live_idle_close_s, settings.live_away_close_s)),
+                         study_id=study_id,
                          demo_store=DemoStore(settings.data_dir / "demos"))
 
 

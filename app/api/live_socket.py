@@ -5,7 +5,8 @@ Frames go to :meth:`app.live.channel.InputChannel.receive`, which validates them
 frame gets an ``error`` reply and never moves the robot); its replies go back at once.
 ``outbox`` carries other messages to send as soon as they come (a ``control`` message
 when another tab takes over). When the socket closes the channel is closed: the stick
-is released and the robot stops.
+is released and the robot stops. When the session itself is closed, the socket is closed
+with 1012, and the page reconnects to a new one.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from app.live.errors import LiveError
 from app.live.session import LiveSession
 
 STATUS_PERIOD_S = 0.1
+SESSION_CLOSED = 1012  # "service restart": the page reconnects, and gets a new session
 
 
 async def serve_live_socket(websocket: WebSocket, runtime: LiveSession, channel: InputChannel,
@@ -30,6 +32,9 @@ async def serve_live_socket(websocket: WebSocket, runtime: LiveSession, channel:
 
     async def send_status() -> None:
         while True:
+            if not runtime.alive:  # closed (abandoned, or by the experimenter) or its worker died
+                await websocket.close(code=SESSION_CLOSED, reason="the live session was closed; reconnecting")
+                return
             await websocket.send_text(json.dumps(runtime.status_message()))
             try:  # the next status after STATUS_PERIOD_S, an outbox message at once
                 message = await asyncio.wait_for(outbox.get(), STATUS_PERIOD_S)

@@ -58,12 +58,15 @@ def _redact(url: str | URL) -> str:
     return parsed.render_as_string(hide_password=True)
 
 
-def make_engine(url: str | URL, *, busy_timeout_s: float = 5.0, echo: bool = False) -> Engine:
+def make_engine(url: str | URL, *, busy_timeout_s: float = 5.0, statement_timeout_s: float | None = None,
+                echo: bool = False) -> Engine:
     """An engine for ``url`` with the connection settings of this project.
 
     busy_timeout_s: how long an SQLite write waits for another writer's lock
     before it fails with "database is locked" [s]; PostgreSQL uses it as its
-    connection timeout.
+    connection timeout. statement_timeout_s: PostgreSQL cancels a statement
+    (waiting for a lock included) that runs longer [s] (None: never), so that a
+    lock held elsewhere makes a request fail with a 503 instead of hanging.
     """
     parsed = normalise_url(url)
     kwargs: dict[str, Any] = {"echo": echo, "pool_pre_ping": True}
@@ -77,6 +80,8 @@ def make_engine(url: str | URL, *, busy_timeout_s: float = 5.0, echo: bool = Fal
     kwargs["connect_args"] = {"connect_timeout": max(1, round(busy_timeout_s)),
                               "keepalives": 1, "keepalives_idle": 10, "keepalives_interval": 5,
                               "keepalives_count": 3, "tcp_user_timeout": 30_000}
+    if statement_timeout_s is not None:
+        kwargs["connect_args"]["options"] = f"-c statement_timeout={max(1, round(statement_timeout_s * 1000))}"
     kwargs["pool_size"] = 10
     return create_engine(parsed, **kwargs)
 
@@ -116,9 +121,11 @@ class Database:
     ...     ...
     """
 
-    def __init__(self, url: str | URL, *, busy_timeout_s: float = 5.0, echo: bool = False):
+    def __init__(self, url: str | URL, *, busy_timeout_s: float = 5.0, statement_timeout_s: float | None = None,
+                 echo: bool = False):
         self.url: URL = normalise_url(url)
-        self.engine: Engine = make_engine(self.url, busy_timeout_s=busy_timeout_s, echo=echo)
+        self.engine: Engine = make_engine(self.url, busy_timeout_s=busy_timeout_s,
+                                          statement_timeout_s=statement_timeout_s, echo=echo)
         self.sessionmaker: sessionmaker[Session] = sessionmaker(
             self.engine, expire_on_commit=False)
         self._check_lock = threading.Lock()

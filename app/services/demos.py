@@ -146,6 +146,12 @@ class DemoSession:
     def discard(self) -> None:
         self.pending.clear()
 
+    def close(self) -> None:
+        """End the runtime and free its slot; the pending recordings are dropped."""
+        self.pending.clear()
+        self.live.builders.pop(self.key, None)
+        self.live.sessions.close(self.key)
+
     def save(self, name: str) -> Path:
         path = self.store.save(name, list(self.pending))
         self.pending.clear()

@@ -33,6 +33,7 @@ from app.live.session import LiveSession
 from app.live.sinks import SampleWriterSink
 from app.live.trial import ClockPolicy, TrialSummary
 from app.live.worker import WorkerSessionRuntime
+from app.services.abandoned import AbandonPolicy, PageAbsence
 from app.services.conditions import StudyConditions
 from app.services.flow import Flow, Where
 from study_protocol import apply
@@ -42,16 +43,19 @@ log = logging.getLogger(__name__)
 EVENT_FLUSH_S = 0.25
 MAX_PENDING_EVENTS = 100_000  # per participant, while the database is away
 TRIAL_END_RETRY_S = 120.0  # how long the end of a trial is retried while the database is away
+ABANDON_CHECK_S = 1.0  # how often sessions whose page has gone are looked for
 
 
 class LiveHub:
     """Runtimes by participant, with the writers that store what they report."""
 
     def __init__(self, db: Database, flow: Flow, conditions: StudyConditions, max_sessions: int = 16,
-                 workers: bool = True) -> None:
+                 workers: bool = True, abandon: AbandonPolicy | None = None) -> None:
         """workers: each participant's session in a process of its own (:mod:`app.live.worker`);
-        False: in threads of this process (one core for all of them)."""
+        False: in threads of this process (one core for all of them). abandon: when a session
+        whose page has gone is closed (:mod:`app.services.abandoned`)."""
         self.db, self.flow, self.conditions, self.workers = db, flow, conditions, workers
+        self.absence = PageAbsence(abandon or AbandonPolicy())
         self.samples = storage.SampleWriter(db)
         self.sessions = LiveSessions(self._build, max_sessions=max_sessions)
         self._keys: dict[int, str] = {}  # participant id -> live key
@@ -65,6 +69,9 @@ class LiveHub:
         self._event_thread = threading.Thread(target=self._write_events, name="live-events", daemon=True)
         self._event_thread.start()
         self._worker = ThreadPoolExecutor(1, thread_name_prefix="live-trial-end")
+        self._closing = threading.Event()
+        self._watchman = threading.Thread(target=self._close_abandoned, name="live-abandoned", daemon=True)
+        self._watchman.start()
 
     # --- runtimes -------------------------------------------------------------------------
     def _build(self, key: str) -> LiveSession:
@@ -176,11 +183,41 @@ class LiveHub:
         """Wait until every trial end reported so far is stored."""
         self._worker.submit(lambda: None).result(timeout=30.0)
 
-    def stop(self, participant_id: int) -> None:
-        """Close the participant's runtime (a running trial ends as aborted) and store it all."""
+    def stop(self, participant_id: int) -> bool:
+        """Close the participant's runtime (a running trial ends as aborted) and store it all;
+        False if there was none."""
         key = self._keys.get(participant_id)
+        self.absence.forget(participant_id)
         if key is not None and self.sessions.close(key):
             self.settle()
+            return True
+        return False
+
+    def close_session(self, participant_id: int, reason: str) -> bool:
+        """Close the participant's live session and log why (a ``session_closed`` event);
+        a running trial ends as aborted and is offered again. False if none was live."""
+        trial_id = self._trial.get(participant_id)
+        if not self.stop(participant_id):
+            return False
+        log.info("closed the live session of participant %s: %s", participant_id, reason)
+        self._queue_event(participant_id, "session_closed", {"reason": reason, "trial_id": trial_id})
+        return True
+
+    def _close_abandoned(self) -> None:
+        """Every ABANDON_CHECK_S: close the sessions whose page has been gone too long."""
+        while not self._closing.wait(ABANDON_CHECK_S):
+            for participant_id, key in list(self._keys.items()):
+                if key not in self.sessions:
+                    self.absence.forget(participant_id)
+                    continue
+                gone = self.absence.due(participant_id, self.seats.count(participant_id),
+                                        in_trial=participant_id in self._trial, now=time.monotonic())
+                if gone is None:
+                    continue
+                try:
+                    self.close_session(participant_id, f"the participant's page was gone for {gone:.0f} s")
+                except Exception:  # noqa: BLE001 - the next round tries again; the others go on
+                    log.exception("could not close the abandoned session of participant %s", participant_id)
 
     # --- status ---------------------------------------------------------------------------
     def participant_status(self, participant_id: int) -> dict[str, Any] | None:
@@ -251,6 +288,8 @@ class LiveHub:
 
     def close(self) -> None:
         """Stop every runtime, store what they reported, stop the writers."""
+        self._closing.set()
+        self._watchman.join(timeout=10.0)
         self.sessions.close_all()
         self._worker.shutdown(wait=True)
         self._events.put(None)

@@ -6,7 +6,6 @@ from pathlib import Path
 
 from fastapi import APIRouter, BackgroundTasks, HTTPException
 from fastapi.responses import FileResponse, HTMLResponse
-from starlette.concurrency import run_in_threadpool
 
 from app import storage
 from app.api.deps import CtxDep, CurrentAdmin, RowId, SessionDep
@@ -19,8 +18,10 @@ def study_name(db, study_id: int) -> str:
     return storage.get_study(db, study_id=study_id).name
 
 
+# plain functions: FastAPI runs them in its thread pool, so their database and file work
+# never holds up the event loop
 @router.get("/studies/{study_id}/export.zip", response_class=FileResponse)
-async def export_zip(study_id: RowId, ctx: CtxDep, db: SessionDep, background: BackgroundTasks,
+def export_zip(study_id: RowId, ctx: CtxDep, db: SessionDep, background: BackgroundTasks,
                      _: CurrentAdmin) -> FileResponse:
     """The tidy CSVs of the study (participants, trials, questionnaire, events, samples) and
     their codebook, zipped; pseudonymous codes only."""
@@ -28,7 +29,7 @@ async def export_zip(study_id: RowId, ctx: CtxDep, db: SessionDep, background: B
 
     name = study_name(db, study_id)
     try:
-        path = await run_in_threadpool(make_zip, ctx.settings.database_url, study=name)
+        path = make_zip(ctx.settings.database_url, study=name)
     except AnalysisError as exc:
         raise HTTPException(422, str(exc)) from None
     background.add_task(Path(path).unlink, missing_ok=True)
@@ -36,18 +37,14 @@ async def export_zip(study_id: RowId, ctx: CtxDep, db: SessionDep, background: B
 
 
 @router.get("/studies/{study_id}/report", response_class=HTMLResponse)
-async def report(study_id: RowId, ctx: CtxDep, db: SessionDep, _: CurrentAdmin) -> HTMLResponse:
+def report(study_id: RowId, ctx: CtxDep, db: SessionDep, _: CurrentAdmin) -> HTMLResponse:
     """The analysis report of the study (statistics, figures), as one offline HTML page."""
     from analysis.report import render_report
     from analysis.tables import load_db
 
     name = study_name(db, study_id)
-
-    def build() -> str:
-        return render_report(load_db(ctx.settings.database_url, study=name), title=f"Study analysis: {name}")[0]
-
     try:
-        html = await run_in_threadpool(build)
+        html = render_report(load_db(ctx.settings.database_url, study=name), title=f"Study analysis: {name}")[0]
     except AnalysisError as exc:
         raise HTTPException(422, f"no report yet: {exc}") from None
     return HTMLResponse(html)

@@ -53,6 +53,15 @@ def open_session(ctx: CtxDep, _: CurrentAdmin) -> dict:
     return {**session.status(), "socket": f"/ws/demo/{session.key}"}
 
 
+@router.post("/api/admin/demos/session/close", status_code=204)
+def close_session(ctx: CtxDep, _: CurrentAdmin) -> None:
+    """Close the recording session and end its runtime; recordings not saved are dropped."""
+    if ctx.demos is None:
+        raise HTTPException(404, "no recording session is open")
+    session, ctx.demos = ctx.demos, None
+    session.close()
+
+
 @router.post("/api/admin/demos/record/{action}")
 def record(action: Literal["start", "stop", "discard"], ctx: CtxDep, _: CurrentAdmin) -> dict:
     """Start a recording, stop it (it joins the pending recordings), or discard the pending ones."""
@@ -113,9 +122,13 @@ async def demo_socket(websocket: WebSocket, key: str) -> None:
     """The experimenter's stick for the recording session (the participant's message format)."""
     ctx = websocket.app.state.ctx
     token = websocket.cookies.get(ADMIN_COOKIE)
-    try:
+
+    def check_login() -> None:  # a database read: in a thread, never on the event loop
         with ctx.db.session() as s:
             storage.admin_by_session_token(s, token=token or "")
+
+    try:
+        await asyncio.to_thread(check_login)
     except storage.StorageError:
         await websocket.close(code=4401, reason="log in as the experimenter first")
         return

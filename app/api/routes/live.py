@@ -1,4 +1,4 @@
-"""The experimenter's view of live sessions: status, and pause, resume or abort a trial."""
+"""The experimenter's view of live sessions: status; pause, resume or abort a trial; close a session."""
 
 from __future__ import annotations
 
@@ -37,6 +37,15 @@ def control_trial(participant_id: RowId, command: Literal["pause", "resume", "ab
     """Pause, resume or abort the participant's running trial (an aborted trial is offered again)."""
     storage.get_participant(db, participant_id=participant_id)
     ctx.live.control(participant_id, command)
+
+
+@router.post("/participants/{participant_id}/live/close", status_code=204)
+def close_live_session(participant_id: RowId, ctx: CtxDep, db: SessionDep, _: CurrentAdmin) -> None:
+    """Close the participant's live session and end its worker (a running trial ends as aborted
+    and is offered again); their page starts a new one when it comes back."""
+    storage.get_participant(db, participant_id=participant_id)
+    if not ctx.live.close_session(participant_id, "closed by the experimenter"):
+        raise storage.NotFoundError("this participant has no live session")
 
 
 @router.post("/trials/{trial_id}/override", response_model=TrialOut)

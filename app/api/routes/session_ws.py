@@ -29,14 +29,19 @@ log = logging.getLogger(__name__)
 router = APIRouter()
 
 
+def participant_of(ctx, token: str) -> tuple[int, bool]:
+    """The id of the participant whose link carries ``token``, and whether their session is
+    active (a database read: called in a thread, never on the event loop)."""
+    with ctx.db.session() as s:
+        participant = storage.participant_by_token(s, token=token)
+        return participant.id, ctx.flow.where(s, participant).state.status == "active"
+
+
 @router.websocket("/ws/session/{token}")
 async def session_socket(websocket: WebSocket, token: str) -> None:
     ctx = websocket.app.state.ctx
-    try:
-        with ctx.db.session() as s:
-            participant = storage.participant_by_token(s, token=token)
-            pid = participant.id
-            active = ctx.flow.where(s, participant).state.status == "active"
+    try:  # a database that is slow or locked holds up this handshake only, never the event loop
+        pid, active = await asyncio.to_thread(participant_of, ctx, token)
     except storage.StorageError:
         await websocket.close(code=4404, reason="this study link is not valid")
         return

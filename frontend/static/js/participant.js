@@ -156,9 +156,11 @@ class App {
   }
 
   // --- the live connection ---------------------------------------------------------------
-  /** The live connection is open while the participant is at a trial step. */
+  /** The live connection is open from the first trial to the last questionnaire: it is how
+   * the server knows the page is there (a session without it for a while is closed), and it
+   * keeps the session, and so the 3-D view, alive between trials. */
   updateSocket(state) {
-    const need = state.status === "active" && state.step && state.step.kind === "trial";
+    const need = state.status === "active" && state.step && ["trial", "questionnaire"].includes(state.step.kind);
     if (need && !this.socket) {
       this.socket = new SessionSocket(this.token);
       this.socket.addEventListener("open", () => this.refresh());

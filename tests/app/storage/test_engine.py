@@ -61,6 +61,15 @@ def test_postgres_goes_through_psycopg(postgres_admin_url):
         assert connection.execute(sa.text("SELECT 1")).scalar() == 1
 
 
+@pytest.mark.slow
+def test_postgres_cancels_a_statement_past_the_statement_timeout(postgres_admin_url):
+    with Database(postgres_admin_url, statement_timeout_s=0.3) as db, db.engine.connect() as connection:
+        with pytest.raises(sa.exc.OperationalError, match="statement timeout"):
+            connection.execute(sa.text("SELECT pg_sleep(3)"))
+    with Database(postgres_admin_url) as db, db.engine.connect() as connection:  # no timeout by default
+        assert connection.execute(sa.text("SELECT 1 FROM pg_sleep(0.5)")).scalar() == 1
+
+
 def test_two_databases_are_independent(tmp_path):
     from app.db.migrate import upgrade
 

@@ -74,7 +74,10 @@ class Recorder {
             h("div", { class: "actions tight" }, this.nextMode, this.gripper)),
           h("div", { class: "card" }, h("h3", { class: "card-title" }, "Subtasks in this recording"), this.subtasks.element),
           this.pad,
-          this.connection.element)));
+          this.connection.element,
+          h("div", { class: "actions tight" },
+            h("button", { type: "button", id: "close-session", class: "secondary", onclick: () => this.close() },
+              "Close the recording session")))));
     $("session-closed").hidden = true;
     $("session").hidden = false;
     this.view.show(status.view);
@@ -89,6 +92,21 @@ class Recorder {
       return { ...input, edges: { ...input.edges, reset: 0 } };
     } });
     this.setRecording(Boolean(status.live && status.live.running));
+  }
+
+  /** Close the session (its runtime stops and frees its slot), then start the page afresh. */
+  async close() {
+    const pending = this.page.pendingCount || 0;
+    const lost = pending ? ` The ${pending} recording${pending === 1 ? "" : "s"} not saved will be lost.` : "";
+    if (!confirm(`Close the recording session?${lost}`)) return;
+    try {
+      await adminApi("POST", "/api/admin/demos/session/close");
+    } catch (err) {
+      showError(`Could not close the recording session: ${err.message}`);
+      return;
+    }
+    this.socket.close();
+    location.reload();
   }
 
   showPad(pad) {
@@ -207,6 +225,7 @@ class DemonstrationsPage {
   /** The pending recordings of a session status ({pending, pending_complete, recordings}). */
   showPending(status) {
     const list = status.recordings || [];
+    this.pendingCount = list.length;
     const box = $("pending");
     $("discard").disabled = list.length === 0;
     $("save").disabled = list.length === 0;

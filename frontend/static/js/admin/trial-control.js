@@ -1,5 +1,5 @@
-// Start, pause, resume and abort a participant's trial from the dashboard (shared by the
-// live table and the participant's page). Buttons are made once and shown or hidden as the
+// Start, pause, resume and abort a participant's trial, and close their live session, from
+// the dashboard (shared by the live table and the participant's page). Buttons are made once and shown or hidden as the
 // session's state changes, so the keyboard focus is not lost at each refresh.
 
 import { h, announce } from "../dom.js";
@@ -10,7 +10,14 @@ const COMMANDS = [
   ["pause", "Pause", "secondary", (s) => s.running && !s.paused],
   ["resume", "Resume", "", (s) => s.running && s.paused],
   ["abort", "Abort trial", "danger", (s) => s.running],
+  ["close", "Close session", "secondary", () => true],
 ];
+
+const CONFIRM = {
+  abort: (code) => `Abort the running trial of ${code}? It will be offered again.`,
+  close: (code) => `Close the live session of ${code}? Its worker stops; a running trial ends and is `
+    + "offered again. Their page starts a new session when it comes back.",
+};
 
 /** {element, update(session)} for participant `id` (`code` names them in messages). */
 export function trialControls(id, code, onDone = () => {}) {
@@ -18,10 +25,11 @@ export function trialControls(id, code, onDone = () => {}) {
   const element = h("div", { class: "row-actions" }, COMMANDS.map(([cmd, label, cls]) => {
     const b = h("button", { type: "button", class: cls || null, "aria-label": `${label} (${code})`, hidden: true }, label);
     b.addEventListener("click", async () => {
-      if (cmd === "abort" && !confirm(`Abort the running trial of ${code}? It will be offered again.`)) return;
+      if (CONFIRM[cmd] && !confirm(CONFIRM[cmd](code))) return;
       b.disabled = true;
       try {
         if (cmd === "start") await adminApi("POST", `/api/admin/participants/${id}/start-trial`);
+        else if (cmd === "close") await adminApi("POST", `/api/admin/participants/${id}/live/close`);
         else await adminApi("POST", `/api/admin/participants/${id}/trial/${cmd}`);
         announce(`${label}: done for ${code}.`);
       } catch (err) {
