@@ -1,0 +1,61 @@
+"""The experimenter closes live sessions from the dashboard: a participant's in the live
+table (their running trial ends and is offered again, and their page reconnects to a new
+session), and the recording session on the Demonstrations page (its slot is freed)."""
+
+from __future__ import annotations
+
+import httpx
+import pytest
+
+from app import storage
+from app.db import Database
+from tests.app.faults.conftest import protocol_file, wait_for
+from tests.app.server.conftest import ServerProcess
+from tests.frontend.conftest import admin_context, enrol, open_first_trial, participant_context
+
+pytestmark = pytest.mark.slow
+
+
+def test_the_experimenter_closes_a_participants_session_and_the_recording_session(browser, tmp_path, artifacts):
+    protocol = str(protocol_file(tmp_path, 60.0, page_needs=("input",)))
+    server = ServerProcess(f"sqlite:///{tmp_path / 'study.db'}", tmp_path, protocol=protocol).start()
+    participant, lab = participant_context(browser), admin_context(browser, server)
+    try:
+        enrolled = enrol(server)
+        page = open_first_trial(participant, enrolled["link"])
+        dashboard = lab.new_page()
+        dialogs: list[str] = []
+        dashboard.on("dialog", lambda d: (dialogs.append(d.message), d.accept()))
+        dashboard.goto(server.url + "/admin/live")
+        close = dashboard.get_by_role("button", name=f"Close session ({enrolled['code']})")
+        close.wait_for()
+        dashboard.screenshot(path=str(artifacts / "50-live-session-close-button.png"))
+        close.click()
+        page.wait_for_selector("#start-trial", timeout=30_000)  # the trial ended; it is offered again
+        wait_for(lambda: httpx.get(server.url + "/api/health").json()["live_sessions"] == 1, 30,
+                 "the page reconnected to a new session")
+        assert "offered again" in dialogs[0]
+
+        dashboard.route("**/viser/**", lambda route: route.abort())  # software WebGL is slow: no view
+        dashboard.goto(server.url + "/admin/demonstrations")
+        dashboard.click("#open-session")
+        dashboard.wait_for_selector("#connection.open")
+        dashboard.click("#close-session")
+        dashboard.wait_for_selector("#open-session", state="visible")  # the page starts afresh
+        assert dashboard.locator("#session").is_hidden()
+        assert server.admin().get("/api/admin/demos").json()["session"] is None
+    finally:
+        participant.close()
+        lab.close()
+        server.stop()
+
+    db = Database(server.database_url)
+    try:
+        with db.session() as s:
+            trials = storage.list_trials(s, participant_id=enrolled["id"])
+            closed = wait_for(lambda: storage.list_events(s, participant_id=enrolled["id"], kind="session_closed"),
+                              5, "the session_closed event")
+    finally:
+        db.dispose()
+    assert [t.status.value for t in trials] == ["aborted"]
+    assert closed[0].payload == {"reason": "closed by the experimenter", "trial_id": trials[0].id}
