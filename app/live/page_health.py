@@ -61,17 +61,21 @@ class PageHealth:
         self.view = page is not None and page.view
         if not running:
             return []
-        share = self.stale_share
-        checks = {"render_fps": (self.render_fps is not None and self.render_fps < RENDER_FPS_WARN,
-                                 self.render_fps, RENDER_FPS_WARN),
-                  "stale_input": (share is not None and share > STALE_SHARE_WARN, share, STALE_SHARE_WARN)}
-        events = []
-        for kind, (bad, value, limit) in checks.items():
-            if bad and not self._warned[kind] and now - self._last_event[kind] >= self._repeat_s:
-                self._last_event[kind] = now
-                events.append(("page_warning", {"kind": kind, "value": round(float(value), 3), "limit": limit}))
-            self._warned[kind] = bad
+        events: list[tuple[str, dict[str, Any]]] = []  # called every tick: nothing built unless warned
+        fps, share = self.render_fps, self.stale_share
+        self._check("render_fps", fps is not None and fps < RENDER_FPS_WARN, fps, RENDER_FPS_WARN, now, events)
+        self._check("stale_input", share is not None and share > STALE_SHARE_WARN, share, STALE_SHARE_WARN, now,
+                    events)
         return events
+
+    def _check(self, kind: str, bad: bool, value: float | None, limit: float, now: float,
+               events: list[tuple[str, dict[str, Any]]]) -> None:
+        """A ``page_warning`` into ``events`` when ``kind`` crosses its limit (not sooner than
+        ``repeat_s`` after the last one)."""
+        if bad and not self._warned[kind] and now - self._last_event[kind] >= self._repeat_s:
+            self._last_event[kind] = now
+            events.append(("page_warning", {"kind": kind, "value": round(float(value), 3), "limit": limit}))
+        self._warned[kind] = bad
 
     def warnings(self) -> list[str]:
         """The limits crossed now: ``render_fps``, ``stale_input``."""

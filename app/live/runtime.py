@@ -276,15 +276,15 @@ class SessionRuntime(LiveSession):
             self._rtt, self._used_arrival = snap.rtt_ms, snap.received_at
             self._input_errors(snap, now)
             trial = self._trial
-            if trial is not None and self._gate(trial, snap, now):
-                # the press that woke the page (a pad is seen only after one) is not a command
-                snap = dataclasses.replace(snap, presses=dict.fromkeys(snap.presses, 0))
             if trial is not None:
+                if self._gate(trial, snap, now):
+                    # the press that woke the page (a pad is seen only after one) is not a command
+                    snap = dataclasses.replace(snap, presses=dict.fromkeys(snap.presses, 0))
                 if not trial.clock.paused and trial.clock.elapsed(now) >= trial.clock.duration_s:
                     self._end("completed", now)
-            for kind, payload in self.page_health.page(snap.page, now, running=self._trial is not None):
+                    trial = None
+            for kind, payload in self.page_health.page(snap.page, now, running=trial is not None):
                 self._emit(kind, payload)
-            trial = self._trial
             stepped = trial is not None and not trial.clock.paused
             if stepped:
                 self._step(trial, snap, now)

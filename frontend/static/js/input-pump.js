@@ -10,11 +10,12 @@
 
 export const SEND_EVERY_MS = 1000 / 60;
 const REPORT_EVERY_MS = 1000;
+const CHECK_EVERY_MS = 100; // how often the report is looked at (the view's state is a layout read)
 
-/** What the page can use now: {view, input, render_fps} as the "page" message carries it. */
-export function pageReport(controls, view) {
-  const padSeen = Boolean(controls.gamepad.find());
-  const input = padSeen ? "gamepad" : controls.keyboard.used ? "keyboard" : "none";
+/** What the page can use now: {view, input, render_fps} as the "page" message carries it;
+ * `reading` is the controls' latest reading (its pad says whether a gamepad is seen). */
+export function pageReport(controls, reading, view) {
+  const input = reading.pad.connected ? "gamepad" : controls.keyboard.used ? "keyboard" : "none";
   const fps = view ? view.fps : null;
   return { view: view ? view.shown : false, input,
            render_fps: fps === null ? null : Math.round(fps * 10) / 10 };
@@ -28,8 +29,12 @@ export function pageReport(controls, view) {
 export function startInputPump(controls, socket, view, { filter = (input) => input, onReport = () => {} } = {}) {
   let last = null;
   let lastSentAt = -Infinity;
+  let lastCheckAt = -Infinity;
+  // until the first tick's reading (not a read here: a read takes the presses made since the last)
+  let reading = { pad: { connected: Boolean(controls.gamepad.find()) } };
   const report = () => {
-    const now = pageReport(controls, view);
+    lastCheckAt = performance.now();
+    const now = pageReport(controls, reading, view);
     const key = `${now.view}|${now.input}`;
     const due = performance.now() - lastSentAt >= REPORT_EVERY_MS;
     if (socket && (key !== last || due) && socket.sendPage(now)) {
@@ -39,9 +44,10 @@ export function startInputPump(controls, socket, view, { filter = (input) => inp
     onReport(now);
   };
   const timer = setInterval(() => {
-    const input = filter(controls.read());
+    reading = controls.read();
+    const input = filter(reading);
     if (socket) socket.sendInput(input.axes, input.edges);
-    report();
+    if (performance.now() - lastCheckAt >= CHECK_EVERY_MS) report();
   }, SEND_EVERY_MS);
   // a new connection has not heard this page yet
   const onOpen = () => { last = null; report(); };

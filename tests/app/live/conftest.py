@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 from app.live.errors import SessionClosedError
+from app.live.runtime import SessionRuntime
 from app.pilot.page_input import FrameClock
 
 
@@ -149,3 +150,23 @@ def noah_map(synthetic_splits):
     from models.training import TrainConfig, train_ensemble
 
     return deploy(train_ensemble("noah", [synthetic_splits], [0], TrainConfig(epochs=1), progress=False)[0])
+
+
+@pytest.fixture(scope="module")
+def live():
+    """A real runtime shared by a test module, with its sample sink and event log."""
+    sink, log = ListSink(), EventLog()
+    runtime = SessionRuntime(sink=sink, on_event=log.on_event, on_trial_end=log.on_trial_end, name="test")
+    yield runtime, sink, log
+    runtime.close()
+
+
+@pytest.fixture
+def rt(live):
+    """The module's runtime, its samples and events cleared, no trial left running after the test."""
+    runtime, sink, log = live
+    sink.samples.clear()
+    log.clear()
+    yield runtime
+    if runtime.status()["running"]:
+        runtime.abort().result(2)

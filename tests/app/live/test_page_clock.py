@@ -9,35 +9,17 @@ import time
 
 import pytest
 
-from app.live import Condition, SessionRuntime
+from app.live import Condition
 from app.live.input import PageMessage
 from app.live.page_health import MIN_SAMPLES, PageHealth
 from app.live.trial import ClockPolicy, TrialClock
-from tests.app.live.conftest import EventLog, ListSink, StickFeeder, wait_until
+from tests.app.live.conftest import StickFeeder, wait_until
 
 FAIR = ClockPolicy(wait_for_page=True, pause_when_page_away=True)
 
 
 def page(view: bool = True, kind: str = "gamepad", fps: float | None = 30.0) -> str:
     return json.dumps({"type": "page", "view": view, "input": kind, "render_fps": fps})
-
-
-@pytest.fixture(scope="module")
-def live():
-    sink, log = ListSink(), EventLog()
-    runtime = SessionRuntime(sink=sink, on_event=log.on_event, on_trial_end=log.on_trial_end, name="clock")
-    yield runtime, sink, log
-    runtime.close()
-
-
-@pytest.fixture
-def rt(live):
-    runtime, sink, log = live
-    sink.samples.clear()
-    log.clear()
-    yield runtime
-    if runtime.status()["running"]:
-        runtime.abort().result(2)
 
 
 def test_the_clock_waits_for_a_page_that_shows_the_view_and_has_a_controller(rt, live):
@@ -70,7 +52,13 @@ def test_the_clock_waits_for_a_page_that_shows_the_view_and_has_a_controller(rt,
     assert summary.waited_s == pytest.approx(started["waited_s"], abs=1e-3) and summary.paused_s == 0.0
 
 
-@pytest.mark.parametrize("away", ["hidden", "no_view", "pad_lost", "closed"])
+HIDDEN, VISIBLE = (json.dumps({"type": "visibility", "hidden": hidden}) for hidden in (True, False))
+#: how the page goes away (None: its socket closes), and what it says first when it is back
+AWAY = {"hidden": (HIDDEN, VISIBLE), "no_view": (page(view=False), None), "pad_lost": (page(kind="none"), None),
+        "closed": (None, VISIBLE)}
+
+
+@pytest.mark.parametrize("away", sorted(AWAY))
 def test_the_clock_pauses_while_the_page_is_away_and_goes_on_when_it_is_back(rt, live, away):
     _, sink, log = live
     channel = rt.open_input()
@@ -79,24 +67,20 @@ def test_the_clock_pauses_while_the_page_is_away_and_goes_on_when_it_is_back(rt,
     with StickFeeder(channel, lambda t: (1.0, 0.0)):
         wait_until(lambda: rt.status()["clock"] == "running", 2, "the clock to start")
         time.sleep(0.3)
-        if away == "hidden":
-            channel.receive(json.dumps({"type": "visibility", "hidden": True}))
-        elif away == "no_view":
-            channel.receive(page(view=False))
-        elif away == "pad_lost":
-            channel.receive(page(kind="none"))
-        else:
+        leave, back = AWAY[away]
+        if leave is None:
             channel.close()  # the page is gone (the feeder stops with it)
+        else:
+            channel.receive(leave)
         wait_until(lambda: rt.status()["clock"] == "page_away", 2, "the pause")
         left, n = rt.status()["t_left"], len(sink.of_trial(2))
         time.sleep(0.8)
         assert rt.status()["clock"] == "page_away" and rt.status()["t_left"] == left
         assert len(sink.of_trial(2)) <= n + 1  # the robot holds: no steps, no samples
-    if away == "closed":  # a new page (a reload) says it is visible, with its view and pad
+    if away == "closed":  # a new page (a reload): it says it is visible, with its view and pad
         channel = rt.open_input()
-        channel.receive(json.dumps({"type": "visibility", "hidden": False}))
-    elif away == "hidden":
-        channel.receive(json.dumps({"type": "visibility", "hidden": False}))
+    if back is not None:
+        channel.receive(back)
     with StickFeeder(channel, lambda t: (0.0, 0.0)):
         channel.receive(page())
         wait_until(lambda: rt.status()["clock"] == "running", 2, "the clock to go on")

@@ -15,28 +15,10 @@ from app.live import Condition, RuntimeConfig, SessionRuntime, TrialError
 from app.live.errors import ConditionError, SessionClosedError
 from app.sim.scene import SceneConfig
 from app.sim.world import World
-from tests.app.live.conftest import EventLog, ListSink, StickFeeder, ee_positions, input_frame, wait_until
+from tests.app.live.conftest import EventLog, StickFeeder, ee_positions, input_frame, wait_until
 
 STILL_M = 0.001  # the arm "holds still": the end effector moves less than this [m]
 SETTLE_S = 0.35  # after a stop, the arm reaches its held targets (position servo lag) within this [s]
-
-
-@pytest.fixture(scope="module")
-def live():
-    sink, log = ListSink(), EventLog()
-    runtime = SessionRuntime(sink=sink, on_event=log.on_event, on_trial_end=log.on_trial_end, name="test")
-    yield runtime, sink, log
-    runtime.close()
-
-
-@pytest.fixture
-def rt(live):
-    runtime, sink, log = live
-    sink.samples.clear()
-    log.clear()
-    yield runtime
-    if runtime.status()["running"]:
-        runtime.abort().result(2)
 
 
 @pytest.fixture
