@@ -62,7 +62,12 @@ class LiveSession(ABC):
 
     @abstractmethod
     def stats(self) -> dict[str, Any]:
-        """Loop health for the experimenter (see :meth:`SessionRuntime.stats`)."""
+        """Loop health for the experimenter (see :meth:`SessionRuntime.stats`), as of now."""
+
+    def recent_stats(self) -> dict[str, Any]:
+        """:meth:`stats` without waiting: what pages polled by the dashboard show. A runtime
+        whose stats cost a round trip (a worker) answers from a copy at most a second old."""
+        return self.stats()
 
     @abstractmethod
     def joint_positions(self) -> np.ndarray:

@@ -65,6 +65,7 @@ HANG_TIMEOUT_S = 5.0
 SEND_QUEUE = 256  # messages waiting for the worker: about 4 s of 60 Hz input
 START_TIMEOUT_S = 60.0  # importing, building the world and its meshes take about 2 s
 REPLY_TIMEOUT_S = 5.0
+STATS_MAX_AGE_S = 1.0  # recent_stats: older statistics are asked for again (in the background)
 
 # the writes an InputChannel makes to its InputState; only these cross to the worker
 INPUT_CALLS = frozenset({"set_input", "refuse", "drop", "set_hidden", "set_page", "set_rtt", "release",
@@ -112,6 +113,10 @@ class WorkerSessionRuntime(LiveSession):
         self._pending: dict[int, Future] = {}
         self._ids = itertools.count(1)
         self._closed = False
+        self._stats_lock = threading.Lock()
+        self._stats: dict[str, Any] = {}  # the worker's last statistics (recent_stats)
+        self._stats_at = -float("inf")
+        self._stats_asked: Future | None = None
         self._dead = False
         self._running_trial: int | None = None  # as far as the server has heard
         self._heard: dict[str, Any] = {"resets": 0, "gripper_toggles": 0, "subtasks": dict.fromkeys(SUBTASKS)}
@@ -196,6 +201,25 @@ class WorkerSessionRuntime(LiveSession):
         SessionClosedError if it is gone, TimeoutError if it does not answer."""
         stats = self._command("stats").result(REPLY_TIMEOUT_S)
         return {**stats, "worker_pid": self.pid}
+
+    def recent_stats(self) -> dict[str, Any]:
+        """The last statistics the worker sent (only its pid before the first), asking for
+        fresh ones in the background when they are older than STATS_MAX_AGE_S: a page
+        polling every live session never waits on a worker."""
+        with self._stats_lock:
+            due = self._stats_asked is None and time.monotonic() - self._stats_at > STATS_MAX_AGE_S
+            if due:
+                self._stats_asked = self._command("stats")
+            cached = self._stats
+        if due:
+            self._stats_asked.add_done_callback(self._stats_arrived)
+        return {**cached, "worker_pid": self.pid}
+
+    def _stats_arrived(self, future: Future) -> None:
+        with self._stats_lock:
+            self._stats_asked = None
+            if future.exception() is None:
+                self._stats, self._stats_at = future.result(), time.monotonic()
 
     def joint_positions(self) -> Any:
         """The arm's joint positions now (7,) [rad], from the worker."""

@@ -226,11 +226,12 @@ class LiveHub:
         return None if runtime is None else runtime.status()
 
     def status_of(self, participant_id: int) -> dict[str, Any] | None:
-        """For the experimenter: the participant's status, loop health and view path."""
+        """For the experimenter: the participant's status, loop health (never waited for: a
+        copy at most a second old) and view path."""
         runtime = self.existing(participant_id)
         if runtime is None:
             return None
-        return {**runtime.status(), "stats": runtime.stats(), "view": self.view_path(participant_id),
+        return {**runtime.status(), "stats": runtime.recent_stats(), "view": self.view_path(participant_id),
                 "trial_id": self._trial.get(participant_id)}
 
     def writer_status(self) -> dict[str, Any]:

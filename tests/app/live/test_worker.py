@@ -13,7 +13,7 @@ import pytest
 from app.live.conditions import Condition
 from app.live.errors import ConditionError, SessionClosedError
 from app.live.registry import LiveSessions
-from app.live.worker import WorkerSessionRuntime
+from app.live.worker import STATS_MAX_AGE_S, WorkerSessionRuntime
 from tests.app.live.conftest import EventLog, ListSink, StickFeeder, input_frame, wait_until
 
 MAP = "maps/noah"
@@ -50,6 +50,7 @@ def test_a_trial_in_a_worker_delivers_its_samples_before_its_end(worker):
     # The rate over a few seconds of a 60 Hz loop: one stall of the VM of a few hundred ms
     # (a CI run saw 48 Hz) moves it this far; `bench live` measures the rate itself.
     assert stats["worker_pid"] == worker.pid and stats["rate_hz"] > 45
+    wait_until(lambda: worker.recent_stats().get("ticks", 0) > 0, 5, "the dashboard's copy of the stats")
 
 
 def test_bad_input_is_refused_in_the_server_and_never_moves_the_arm(worker):
@@ -126,7 +127,12 @@ def test_a_hung_worker_never_stalls_the_server_and_is_killed_and_reported(monkey
     try:
         rt.start_trial(31, 60.0, Condition.mode_switching()).result(10)
         channel = rt.open_input()
+        wait_until(lambda: "ticks" in rt.recent_stats(), 5, "the first copy of the stats")
         os.kill(rt.pid, signal.SIGSTOP)
+        time.sleep(STATS_MAX_AGE_S + 0.1)
+        t0 = time.perf_counter()
+        assert rt.recent_stats()["worker_pid"] == rt.pid and rt.recent_stats()["ticks"] > 0
+        assert time.perf_counter() - t0 < 0.05  # the dashboard's poll never waits on the worker
         slowest, start = 0.0, time.monotonic()
         for k in range(20_000):  # far beyond the pipe's buffer and the send queue
             t0 = time.perf_counter()
