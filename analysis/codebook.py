@@ -102,7 +102,8 @@ EVENTS: tuple[Column, ...] = (
                              "pause and resume (payload reason: experimenter or page; t, the trial "
                              "time; paused_s so far), page_warning (payload kind render_fps or "
                              "stale_input, value, limit), session_closed (the live session was "
-                             "closed: payload reason, trial_id of a trial it ended), ...)"),
+                             "closed: payload reason, trial_id of a trial it ended), link_reissued "
+                             "(the participant got a new link; the old one stopped working), ...)"),
     _c("condition", "string", "", "condition of the event's trial (empty: not about a trial)"),
     _c("position", "integer", "", "position of that condition"),
     _c("trial_index", "integer", "", "trial number of the event's trial"),

@@ -53,6 +53,13 @@ class EnrolOut(BaseModel):
     condition_order: list[str]
 
 
+class LinkOut(BaseModel):
+    id: int
+    code: str
+    link: str = Field(description="the participant's new personal link (shown once: the token is stored hashed)")
+    token: str
+
+
 class ParticipantOut(BaseModel):
     id: int
     code: str

@@ -6,7 +6,7 @@ from fastapi import APIRouter, Request
 
 from app import storage
 from app.api.deps import CtxDep, CurrentAdmin, RowId, SessionDep
-from app.api.schemas import EnrolIn, EnrolOut, ParticipantOut, StudyIn, StudyOut, TrialOut, WithdrawIn
+from app.api.schemas import EnrolIn, EnrolOut, LinkOut, ParticipantOut, StudyIn, StudyOut, TrialOut, WithdrawIn
 from app.db.models import Participant, Study
 from app.startup import condition_plan, protocol_text
 from study_protocol import bundled_protocols, parse_protocol
@@ -29,6 +29,11 @@ def participant_out(ctx, db, p: Participant) -> ParticipantOut:
                           condition_order=list(a.condition_order), assignment_method=a.method,
                           latin_square_row=a.latin_square_row, step=where.state.step,
                           session_status=where.state.status, live=ctx.live.status_of(p.id))
+
+
+def participant_link(request: Request, token: str) -> str:
+    """The participant's personal link on the address the dashboard was opened on."""
+    return str(request.base_url).rstrip("/") + f"/p/{token}"
 
 
 @router.get("/studies", response_model=list[StudyOut])
@@ -66,9 +71,24 @@ def enrol(study_id: RowId, body: EnrolIn, request: Request, ctx: CtxDep, db: Ses
     protocol = ctx.flow.protocols.get(db, study_id)
     participant, token = storage.enrol_participant(
         db, study_id=study_id, code=body.code, plan=lambda index: condition_plan(protocol, index))
-    link = str(request.base_url).rstrip("/") + f"/p/{token}"
-    return EnrolOut(id=participant.id, code=participant.code, link=link, token=token,
+    return EnrolOut(id=participant.id, code=participant.code, link=participant_link(request, token), token=token,
                     condition_order=list(participant.assignment.condition_order))
+
+
+@router.post("/participants/{participant_id}/link", response_model=LinkOut)
+def reissue_link(participant_id: RowId, request: Request, ctx: CtxDep, db: SessionDep,
+                 admin: CurrentAdmin) -> LinkOut:
+    """A new personal link for a participant who lost theirs: the old one stops working at
+    once (a live session on it ends; a running trial is offered again), and a
+    ``link_reissued`` event records it. Shown once, as at enrolment."""
+    p = storage.get_participant(db, participant_id=participant_id)
+    if p.status is storage.ParticipantStatus.withdrawn:
+        raise storage.ParticipantWithdrawnError(f"participant {p.code} has withdrawn; their link stays closed")
+    with storage.transaction(db):
+        token = storage.rotate_token(db, participant_id=p.id)
+        storage.add_event(db, participant_id=p.id, kind="link_reissued", payload={"by": admin.username})
+    ctx.live.close_session(p.id, "the link was reissued")
+    return LinkOut(id=p.id, code=p.code, link=participant_link(request, token), token=token)
 
 
 @router.get("/participants/{participant_id}", response_model=ParticipantOut)

@@ -3,6 +3,7 @@
 
 import { h, replace, announce } from "../dom.js";
 import { adminApi, startPage, seconds, subtasksText, when, labelsOf } from "./common.js";
+import { linkBox } from "./link-box.js";
 import { trialControls } from "./trial-control.js";
 
 const pid = Number(location.pathname.split("/").filter(Boolean).pop());
@@ -16,6 +17,7 @@ let viewOpen = false;
 async function loadParticipant() {
   participant = await adminApi("GET", `/api/admin/participants/${pid}`);
   document.getElementById("participant-title").textContent = `Participant ${participant.code}`;
+  document.getElementById("reissue-link").hidden = participant.status === "withdrawn";
   document.title = `${participant.code} · teleop-study`;
   const order = participant.condition_order.map((id) => `${id} (${labels[id] || "?"})`).join(" → ");
   replace(document.getElementById("participant-info"), h("dl", { class: "card" },
@@ -102,6 +104,22 @@ async function refresh() {
     document.getElementById("trials-error").textContent = `Could not refresh: ${err.message}`;
   }
 }
+
+document.getElementById("reissue-link").addEventListener("click", async () => {
+  const code = participant ? participant.code : "this participant";
+  if (!confirm(`Issue a new link for ${code}? Their old link stops working at once.`)) return;
+  const error = document.getElementById("link-error");
+  error.textContent = "";
+  try {
+    const body = await adminApi("POST", `/api/admin/participants/${pid}/link`);
+    replace(document.getElementById("new-link"), h("div", { class: "success", id: "reissued" },
+      h("p", {}, h("strong", {}, "The new link is shown only now"), ` (only a hash of it is kept). Give it to ${body.code}: copy it, or let them scan the code.`),
+      linkBox(body)));
+    announce(`A new link for ${body.code}. It is shown once.`);
+  } catch (err) {
+    error.textContent = `Could not issue a new link: ${err.message}`;
+  }
+});
 
 document.getElementById("withdraw-form").addEventListener("submit", async (e) => {
   e.preventDefault();

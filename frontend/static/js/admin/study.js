@@ -2,7 +2,8 @@
 // participants with their assignment and where they are.
 
 import { h, replace, announce } from "../dom.js";
-import { adminApi, startPage, labelsOf, copyText } from "./common.js";
+import { adminApi, startPage, labelsOf } from "./common.js";
+import { linkBox } from "./link-box.js";
 
 const studyId = Number(location.pathname.split("/").filter(Boolean).pop());
 let labels = {};
@@ -46,31 +47,13 @@ async function loadParticipants() {
       h("td", {}, p.live ? (p.live.running ? (p.live.paused ? "trial paused" : "trial running") : "connected") : "–"))))));
 }
 
-async function showEnrolled(body) {
-  const section = document.getElementById("enrolled");
-  const input = h("input", { type: "text", readonly: true, value: body.link, id: "participant-link", "aria-label": `Link of ${body.code}` });
-  const copied = h("span", { role: "status" });
-  const copy = h("button", { type: "button", class: "secondary" }, "Copy the link");
-  copy.addEventListener("click", async () => {
-    copied.textContent = (await copyText(body.link, input)) ? "Copied." : "Select the link and copy it with Ctrl+C.";
-  });
-  const qr = h("div", { class: "qr" }, "Making the QR code…");
-  replace(section, h("div", { class: "card success", id: "enrolment" },
+function showEnrolled(body) {
+  replace(document.getElementById("enrolled"), h("div", { class: "card success", id: "enrolment" },
     h("h3", {}, `Enrolled ${body.code}`),
     h("p", {}, `Condition order: ${order(body.condition_order)}.`),
     h("p", {}, h("strong", {}, "The link is shown only now"), " (only a hash of it is kept). Give it to the participant: copy it, or let them scan the code."),
-    h("div", { class: "link-box" }, input, copy, copied),
-    qr));
+    linkBox(body)));
   announce(`Enrolled ${body.code}. The link is shown once.`);
-  try {
-    const response = await fetch("/api/admin/qr", { method: "POST", credentials: "same-origin",
-      headers: { "Content-Type": "application/json" }, body: JSON.stringify({ text: body.link }) });
-    if (!response.ok) throw new Error(`the server answered ${response.status}`);
-    const url = URL.createObjectURL(await response.blob());
-    replace(qr, h("img", { src: url, alt: `QR code of the link of ${body.code}`, id: "participant-qr" }));
-  } catch (err) {
-    replace(qr, `No QR code: ${err.message}`);
-  }
 }
 
 document.getElementById("enrol-form").addEventListener("submit", async (e) => {
