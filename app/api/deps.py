@@ -51,13 +51,20 @@ def get_current_admin(request: Request, db: SessionDep) -> AdminUser:
                             headers={"WWW-Authenticate": "Bearer"}) from None
 
 
-def get_current_participant(db: SessionDep,
-                            token: Annotated[str, Path(min_length=20, max_length=128)]) -> Participant:
-    """The participant whose link carries ``token``; 404 for any other token (no hint whether it exists)."""
+#: the lengths a link's token can have (ours are 43 characters); any other is simply not a link
+TOKEN_LENGTHS = range(20, 129)
+
+
+def get_current_participant(db: SessionDep, token: Annotated[str, Path()]) -> Participant:
+    """The participant whose link carries ``token``; 404 for any other token, however
+    malformed (no hint whether it exists, and every bad link reads the same to a person)."""
+    invalid = HTTPException(status.HTTP_404_NOT_FOUND, "this study link is not valid")
+    if len(token) not in TOKEN_LENGTHS:
+        raise invalid
     try:
         return storage.participant_by_token(db, token=token, allow_withdrawn=True)
     except storage.InvalidTokenError:
-        raise HTTPException(status.HTTP_404_NOT_FOUND, "this study link is not valid") from None
+        raise invalid from None
 
 
 CurrentAdmin = Annotated[AdminUser, Depends(get_current_admin)]

@@ -40,3 +40,15 @@ def test_a_new_link_from_the_participants_page(server, browser, axe, artifacts):
     finally:
         lab.close()
         people.close()
+
+
+@pytest.mark.parametrize("token", ["short", "x" * 43, "y" * 300])
+def test_every_bad_link_says_it_does_not_work(server, browser, token):
+    people = participant_context(browser)
+    try:
+        page = people.new_page()
+        page.goto(f"{server.url}/p/{token}")
+        page.wait_for_selector("text=This link does not work")
+        assert "connection" not in page.inner_text("main").lower()
+    finally:
+        people.close()

@@ -100,3 +100,10 @@ def test_protocol_transitions_are_checked_over_http(app_client):
     assert r.status_code == 200 and r.json() == first.json()  # a retried step changes nothing
     r = client.post(f"/api/p/{token}/questionnaires/c1.nasa_tlx", json={"answers": {}})
     assert r.status_code == 409  # no skipping the trials
+
+
+def test_a_malformed_link_is_a_plain_404(app_client):
+    _, client = app_client
+    for token in ("short", "x" * 300, "%20" * 30):
+        r = client.get(f"/api/p/{token}/state")
+        assert r.status_code == 404 and r.json()["detail"] == "this study link is not valid"
