@@ -53,6 +53,27 @@ class EnrolOut(BaseModel):
     condition_order: list[str]
 
 
+class QuestionnaireOut(BaseModel):
+    condition_id: str
+    label: str
+    position: int
+    instrument: str
+    title: str
+    submitted_at: datetime
+    answers: dict[str, float] = Field(description="item -> value, in the instrument's item order")
+    raw_tlx: float | None = Field(description="NASA-TLX: the mean of the six ratings (0-100); else null")
+
+
+class AnswerSummaryOut(BaseModel):
+    condition_id: str
+    label: str
+    instrument: str
+    title: str
+    n: int = Field(description="participants who answered (withdrawn ones left out)")
+    raw_tlx_median: float | None
+    item_medians: dict[str, float | None]
+
+
 class LinkOut(BaseModel):
     id: int
     code: str

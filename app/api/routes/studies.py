@@ -6,8 +6,12 @@ from fastapi import APIRouter, Request
 
 from app import storage
 from app.api.deps import CtxDep, CurrentAdmin, RowId, SessionDep
-from app.api.schemas import EnrolIn, EnrolOut, LinkOut, ParticipantOut, StudyIn, StudyOut, TrialOut, WithdrawIn
+from app.api.schemas import (
+    AnswerSummaryOut, EnrolIn, EnrolOut, LinkOut, ParticipantOut, QuestionnaireOut, StudyIn, StudyOut, TrialOut,
+    WithdrawIn,
+)
 from app.db.models import Participant, Study
+from app.services import answers
 from app.startup import condition_plan, protocol_text
 from study_protocol import bundled_protocols, parse_protocol
 
@@ -64,6 +68,13 @@ def list_participants(study_id: RowId, ctx: CtxDep, db: SessionDep, _: CurrentAd
     return [participant_out(ctx, db, p) for p in storage.list_participants(db, study_id=study_id)]
 
 
+@router.get("/studies/{study_id}/answers", response_model=list[AnswerSummaryOut])
+def answer_summary(study_id: RowId, ctx: CtxDep, db: SessionDep, _: CurrentAdmin) -> list[AnswerSummaryOut]:
+    """The questionnaires so far, per condition: n, the median raw TLX and each item's median."""
+    storage.get_study(db, study_id=study_id)
+    return [AnswerSummaryOut(**row) for row in answers.study_summary(db, study_id, ctx.flow.protocols.get(db, study_id))]
+
+
 @router.post("/studies/{study_id}/participants", response_model=EnrolOut, status_code=201)
 def enrol(study_id: RowId, body: EnrolIn, request: Request, ctx: CtxDep, db: SessionDep,
           _: CurrentAdmin) -> EnrolOut:
@@ -100,6 +111,13 @@ def get_participant(participant_id: RowId, ctx: CtxDep, db: SessionDep, _: Curre
 def participant_trials(participant_id: RowId, db: SessionDep, _: CurrentAdmin) -> list[TrialOut]:
     storage.get_participant(db, participant_id=participant_id)
     return [trial_out(t) for t in storage.list_trials(db, participant_id=participant_id)]
+
+
+@router.get("/participants/{participant_id}/questionnaires", response_model=list[QuestionnaireOut])
+def participant_questionnaires(participant_id: RowId, db: SessionDep, _: CurrentAdmin) -> list[QuestionnaireOut]:
+    """Every questionnaire the participant answered, with its answers and raw TLX."""
+    p = storage.get_participant(db, participant_id=participant_id)
+    return [QuestionnaireOut(**row) for row in answers.participant_answers(db, p)]
 
 
 @router.post("/participants/{participant_id}/withdraw", response_model=ParticipantOut)

@@ -96,10 +96,31 @@ async function loadTrials() {
       h("td", {}, t.status === "running" ? "–" : overrideForm(t)))))));
 }
 
+let answersSignature = "";
+
+async function loadQuestionnaires() {
+  const list = await adminApi("GET", `/api/admin/participants/${pid}/questionnaires`);
+  const sig = JSON.stringify(list);
+  if (sig === answersSignature) return;
+  answersSignature = sig;
+  const box = document.getElementById("questionnaires");
+  if (!list.length) return replace(box, h("p", {}, "No questionnaire answered yet."));
+  replace(box, h("table", { id: "questionnaires-table" },
+    h("caption", { class: "visually-hidden" }, "Questionnaires answered"),
+    h("thead", {}, h("tr", {}, ["Condition", "Questionnaire", "Submitted", "Answers", "Raw TLX"].map((c) => h("th", { scope: "col" }, c)))),
+    h("tbody", {}, list.map((q) => h("tr", { dataset: { condition: q.condition_id, instrument: q.instrument } },
+      h("td", {}, `${q.condition_id} (${q.label}), position ${q.position}`),
+      h("td", {}, q.title),
+      h("td", {}, when(q.submitted_at)),
+      h("td", {}, Object.entries(q.answers).map(([item, v]) => `${item} ${v}`).join(", ")),
+      h("td", { class: "num" }, q.raw_tlx === null ? "–" : q.raw_tlx.toFixed(1)))))));
+}
+
 async function refresh() {
   try {
     await loadParticipant();
     await loadTrials();
+    await loadQuestionnaires();
   } catch (err) {
     document.getElementById("trials-error").textContent = `Could not refresh: ${err.message}`;
   }

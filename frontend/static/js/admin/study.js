@@ -47,6 +47,29 @@ async function loadParticipants() {
       h("td", {}, p.live ? (p.live.running ? (p.live.paused ? "trial paused" : "trial running") : "connected") : "–"))))));
 }
 
+let answersSignature = "";
+
+/** One value as the dashboard shows it: "–" for none, else at most one decimal. */
+function value(v) {
+  return v === null || v === undefined ? "–" : String(Math.round(v * 10) / 10);
+}
+
+async function loadAnswers() {
+  const rows = await adminApi("GET", `/api/admin/studies/${studyId}/answers`);
+  const sig = JSON.stringify(rows);
+  if (sig === answersSignature) return;
+  answersSignature = sig;
+  replace(document.getElementById("answers"), h("table", { id: "answers-table" },
+    h("caption", { class: "visually-hidden" }, "Questionnaire medians per condition"),
+    h("thead", {}, h("tr", {}, ["Condition", "Questionnaire", "n", "Raw TLX (median)", "Items (median)"].map((t) => h("th", { scope: "col" }, t)))),
+    h("tbody", {}, rows.map((r) => h("tr", { dataset: { condition: r.condition_id, instrument: r.instrument } },
+      h("td", {}, `${r.condition_id} (${r.label})`),
+      h("td", {}, r.title),
+      h("td", { class: "num" }, String(r.n)),
+      h("td", { class: "num" }, value(r.raw_tlx_median)),
+      h("td", {}, r.n ? Object.entries(r.item_medians).map(([item, v]) => `${item} ${value(v)}`).join(", ") : "–"))))));
+}
+
 function showEnrolled(body) {
   replace(document.getElementById("enrolled"), h("div", { class: "card success", id: "enrolment" },
     h("h3", {}, `Enrolled ${body.code}`),
@@ -79,6 +102,8 @@ document.getElementById("enrol-form").addEventListener("submit", async (e) => {
 startPage().then(async () => {
   if (await loadStudy()) {
     await loadParticipants();
+    await loadAnswers();
     setInterval(() => loadParticipants().catch(() => {}), 3000);
+    setInterval(() => loadAnswers().catch(() => {}), 10000);
   }
 });
