@@ -117,6 +117,19 @@ def get_instrument(instrument_id: str) -> Instrument:
                                                   + ", ".join(INSTRUMENTS))]) from None
 
 
+_SHOWN = 40  # characters of a value shown in a message; a longer one is cut
+
+
+def shown(value: object) -> str:
+    """``repr(value)``, cut to a few dozen characters: an answer may be an integer of
+    thousands of digits (which ``repr`` refuses past 4300) or a long string."""
+    if isinstance(value, int) and not isinstance(value, bool) and abs(value) >= 10 ** _SHOWN:
+        digits = math.floor(math.log10(abs(value))) + 1
+        return f"{'a negative' if value < 0 else 'an'} integer of {digits} digits"
+    text = repr(value)
+    return text if len(text) <= _SHOWN else f"{text[:_SHOWN]}... ({len(text)} characters)"
+
+
 def describe_value(value: object) -> str:
     """A value and its type in words, for messages: ``a boolean (true)``, ``a string ('5')``."""
     if value is None:
@@ -124,24 +137,25 @@ def describe_value(value: object) -> str:
     if isinstance(value, bool):
         return f"a boolean ({str(value).lower()})"
     if isinstance(value, str):
-        return f"a string ({value!r})"
-    return f"{type(value).__name__} ({value!r})"
+        return f"a string ({shown(value)})"
+    return f"{type(value).__name__} ({shown(value)})"
 
 
 def check_value(value: object, minimum: int, maximum: int, step: int) -> tuple[int | None, str | None]:
     """``(value as int, None)`` if ``value`` is on the scale, else ``(None, why not)``.
 
-    Integers and whole floats are numbers; booleans and strings are not.
+    Integers and whole floats are numbers; booleans and strings are not. An integer of
+    any size is compared exactly (never converted to a float, which would overflow).
     """
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
         return None, f"expected a number, got {describe_value(value)}"
-    if not math.isfinite(value):
+    if not isinstance(value, int) and not math.isfinite(value):
         return None, f"expected a finite number, got {value!r}"
     scale = f"{minimum} to {maximum}" + (f" in steps of {step}" if step != 1 else "")
     if value < minimum or value > maximum:
-        return None, f"{value!r} is out of range ({scale})"
+        return None, f"{shown(value)} is out of range ({scale})"
     if value != int(value) or (int(value) - minimum) % step:
-        return None, f"{value!r} is not on the scale ({scale})"
+        return None, f"{shown(value)} is not on the scale ({scale})"
     return int(value), None
 
 

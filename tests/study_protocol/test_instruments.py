@@ -5,6 +5,8 @@ from __future__ import annotations
 from typing import get_args
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from study_protocol import (
     INSTRUMENTS,
@@ -132,3 +134,32 @@ def test_unknown_instrument_lists_the_known_ones():
         get_instrument("SUS")
     with pytest.raises(ResponseError, match="likert.fun: unknown item"):
         LIKERT.item("fun")
+
+
+@pytest.mark.parametrize("value, fragment", [
+    (10 ** 400, "an integer of 401 digits is out of range (0 to 100 in steps of 5)"),
+    (-10 ** 5000, "a negative integer of 5001 digits is out of range"),  # past repr's 4300 digits
+    (2 ** 1024, "out of range"), ("x" * 500, "a string ('xxxx"),
+], ids=["1e400", "-1e5000", "2**1024", "long string"])
+def test_integers_past_float_range_and_long_values_are_refused_in_a_short_message(value, fragment):
+    found, message = problems("nasa_tlx", tlx(mental=value))
+    assert list(found) == ["mental"] and fragment in found["mental"] and len(found["mental"]) < 200
+
+
+past_float = st.integers(min_value=2 ** 1024, max_value=10 ** 600) | st.integers(min_value=-10 ** 600,
+                                                                                  max_value=-2 ** 1024)
+any_value = (past_float | st.integers() | st.floats(allow_nan=True, allow_infinity=True) | st.booleans()
+             | st.none() | st.text(max_size=50) | st.lists(st.integers(), max_size=3))
+
+
+@settings(max_examples=300, deadline=None)
+@given(instrument=st.sampled_from(["nasa_tlx", "likert"]),
+       answers=st.dictionaries(st.sampled_from(TLX_ITEMS + LIKERT_ITEMS + ("other",)), any_value, max_size=12))
+def test_any_response_is_accepted_or_refused_by_item_never_anything_else(instrument, answers):
+    try:
+        values = validate_response(instrument, answers)
+    except ResponseError as error:
+        assert error.problems and all(len(msg) < 300 for _, msg in error.problems)
+        return
+    inst = get_instrument(instrument)
+    assert all(isinstance(v, int) and inst.minimum <= v <= inst.maximum for v in values.values())
