@@ -18,7 +18,7 @@ from typing import Any
 from pydantic import Field, ValidationError, model_validator
 
 from study_protocol.errors import AssignmentError, ProtocolError
-from study_protocol.schema import CounterbalancingMethod, Frozen, Identifier, Protocol, raise_rule_errors
+from study_protocol.schema import MAX_SEED, CounterbalancingMethod, Frozen, Identifier, Protocol, raise_rule_errors
 
 
 def williams_square(n: int) -> tuple[tuple[int, ...], ...]:
@@ -62,7 +62,7 @@ class Assignment(Frozen):
     order: tuple[Identifier, ...] = Field(min_length=1)
     method: CounterbalancingMethod
     row: int | None = Field(None, ge=0, strict=True)
-    seed: int | None = Field(None, ge=0, strict=True)
+    seed: int | None = Field(None, ge=0, le=MAX_SEED, strict=True)
 
     @model_validator(mode="after")
     def _consistent(self) -> "Assignment":

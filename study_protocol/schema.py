@@ -25,6 +25,8 @@ CounterbalancingMethod = Literal["latin_square", "random"]
 
 _SNAKE = re.compile(r"[a-z][a-z0-9]*(?:_[a-z0-9]+)*")
 _MAX_ID = 40
+#: the largest seed: the database stores it as a signed 64-bit integer (BIGINT)
+MAX_SEED = 2 ** 63 - 1
 
 
 class Frozen(BaseModel):
@@ -63,6 +65,12 @@ def _check_map_reference(value: str) -> str:
     if value.startswith(("/", "\\", "~")) or re.match(r"[A-Za-z]:[\\/]", value):
         raise rule_error(f"{value!r} is an absolute path; give a path relative to the protocol file "
                          "or a map name, so the protocol works on any machine")
+    return value
+
+
+def _check_seed(value: int) -> int:
+    if value > MAX_SEED:
+        raise rule_error(f"a seed is at most {MAX_SEED} (2**63 - 1: it is stored as a 64-bit integer)")
     return value
 
 
@@ -148,7 +156,7 @@ class Protocol(Frozen):
     first: Identifier | None = None
     counterbalanced: tuple[Identifier, ...] = ()
     counterbalancing: CounterbalancingMethod = "latin_square"
-    seed: int = Field(0, ge=0, strict=True)
+    seed: Annotated[int, Field(ge=0, strict=True), AfterValidator(_check_seed)] = 0
     trials: tuple[TrialSpec, ...] = Field(min_length=1)
     questionnaires: tuple[InstrumentId, ...] = ("nasa_tlx", "likert")
     outcomes: tuple[OutcomeId, ...] = Field(("grab", "pour", "dispose"), min_length=1)

@@ -221,6 +221,13 @@ def test_seed_is_a_whole_number(value, fragment):
     assert_issue(text, "seed", fragment, line_of(text, "seed:"))
 
 
+@pytest.mark.parametrize("value", [str(2 ** 63), str(2 ** 64), "1" + "0" * 400])
+def test_seed_fits_the_database_s_64_bit_integer(value):
+    text = BASE + f"seed: {value}\n"
+    assert_issue(text, "seed", "a seed is at most 9223372036854775807", line_of(text, "seed:"))
+    assert parse_protocol(BASE + f"seed: {2 ** 63 - 1}\n").seed == 2 ** 63 - 1
+
+
 def test_trials_are_required_and_not_empty():
     text = BASE.replace(BASE[BASE.index("trials:"):BASE.index("questionnaires:")], "trials: []\n")
     assert_issue(text, "trials", "at least 1 item", line_of(text, "trials:"))
