@@ -32,7 +32,7 @@ from study_protocol.instruments import (
 )
 from study_protocol.loading import bundled_protocols, load_protocol, parse_protocol, protocol_from_dict
 from study_protocol.outcomes import OUTCOMES, classify_outcome
-from study_protocol.plan import SessionPlan, Step, build_plan
+from study_protocol.plan import SessionPlan, Step, build_plan, step_count
 from study_protocol.schema import ClockRules, Condition, Protocol, TrialSpec
 from study_protocol.session import (
     ACTIONS,
@@ -70,6 +70,6 @@ __all__ = [
     "check_assignment", "classify_outcome", "consent", "describe", "finish", "finish_trial", "get_instrument",
     "interrupt_trial", "known_instruments", "latin_square_orders", "load_protocol",
     "pair_id", "parse_protocol", "protocol_from_dict", "replay", "start_session",
-    "start_trial", "submit_questionnaire", "tlx_raw_score", "tlx_weighted_score",
+    "start_trial", "step_count", "submit_questionnaire", "tlx_raw_score", "tlx_weighted_score",
     "tlx_weights", "validate_response", "williams_square", "withdraw",
 ]

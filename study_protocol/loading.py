@@ -6,6 +6,11 @@ greater than 0``. Lines come from the YAML node tree (``yaml.compose``), so a
 pydantic error location such as ``("conditions", 2, "speed_gain")`` is mapped to
 the line of that key; a missing key is reported at the line of the mapping that
 should hold it.
+
+A file is never trusted: one over :data:`MAX_PROTOCOL_CHARS` or nested deeper than
+:data:`MAX_NESTING` is refused before it is composed (PyYAML composes recursively), and
+a caller may cap the steps a participant goes through (``max_steps``: every step is
+replayed for each request of the participant's page).
 """
 
 from __future__ import annotations
@@ -21,8 +26,13 @@ from pydantic import BaseModel, ValidationError
 from yaml.nodes import MappingNode, Node, ScalarNode, SequenceNode
 
 from study_protocol.errors import Issue, ProtocolFileError
+from study_protocol.plan import step_count
 from study_protocol.schema import Protocol
 
+#: the longest protocol text read [characters]; the bundled ones have about 1,200
+MAX_PROTOCOL_CHARS = 200_000
+#: the deepest nesting of mappings and lists; a protocol needs 3 (conditions, an item, its keys)
+MAX_NESTING = 12
 _MERGE_TAG = "tag:yaml.org,2002:merge"
 Loc = tuple[str | int, ...]
 _EMPTY = "the file is empty; expected a mapping of protocol keys (conditions, trials, ...)"
@@ -58,10 +68,21 @@ def load_protocol(path_or_name: str | os.PathLike[str]) -> Protocol:
     return parse_protocol(text, source)
 
 
-def parse_protocol(text: str, source_name: str = "protocol.yaml") -> Protocol:
-    """Validate the YAML ``text`` of a protocol; ``source_name`` names it in error messages."""
+def parse_protocol(text: str, source_name: str = "protocol.yaml", *, max_steps: int | None = None) -> Protocol:
+    """Validate the YAML ``text`` of a protocol; ``source_name`` names it in error messages.
+
+    ``max_steps``: refuse a protocol whose session plan has more steps (consent, each
+    condition's trials and questionnaires, the end: :func:`~study_protocol.plan.step_count`).
+    """
     root, data = _parse_yaml(text, source_name)
-    return _validate(data, source_name, root)
+    protocol = _validate(data, source_name, root)
+    steps = step_count(protocol)
+    if max_steps is not None and steps > max_steps:
+        raise ProtocolFileError([Issue(source_name, _line_of(root, ("trials",)), "trials", (
+            f"a session of this protocol has {steps:,} steps ({len(protocol.conditions)} conditions x "
+            f"({len(protocol.trials)} trials + {len(protocol.questionnaires)} questionnaires), consent "
+            f"and the end); this server takes at most {max_steps:,}"))])
+    return protocol
 
 
 def protocol_from_dict(data: Mapping[str, Any], source_name: str = "protocol") -> Protocol:
@@ -69,9 +90,28 @@ def protocol_from_dict(data: Mapping[str, Any], source_name: str = "protocol") -
     return _validate(data, source_name, None)
 
 
+def _check_size(text: str, source: str) -> None:
+    """Refuse a text too long, or nested too deep, from its events (PyYAML's parser is a
+    state machine; its composer, which comes next, recurses once per level)."""
+    if len(text) > MAX_PROTOCOL_CHARS:
+        raise ProtocolFileError([Issue(source, None, "", f"the file has {len(text):,} characters; a "
+                                       f"protocol has at most {MAX_PROTOCOL_CHARS:,}")])
+    depth = 0
+    for event in yaml.parse(text, Loader=yaml.SafeLoader):
+        if isinstance(event, yaml.CollectionStartEvent):
+            depth += 1
+            if depth > MAX_NESTING:
+                raise ProtocolFileError([Issue(source, event.start_mark.line + 1, "", (
+                    f"nested more than {MAX_NESTING} levels deep (mappings and lists in one "
+                    "another); a protocol needs 3"))])
+        elif isinstance(event, yaml.CollectionEndEvent):
+            depth -= 1
+
+
 def _parse_yaml(text: str, source: str) -> tuple[Node, Any]:
     loader = yaml.SafeLoader(text)
     try:
+        _check_size(text, source)
         root = loader.get_single_node()
         if root is None:
             raise ProtocolFileError([Issue(source, 1, "", _EMPTY)])
@@ -89,6 +129,8 @@ def _parse_yaml(text: str, source: str) -> tuple[Node, Any]:
         raise ProtocolFileError([Issue(source, line, "", f"not valid YAML: {problem}")]) from None
     except yaml.YAMLError as exc:
         raise ProtocolFileError([Issue(source, None, "", f"not valid YAML: {exc}")]) from None
+    except RecursionError:  # anchors and aliases can nest deeper than the text does
+        raise ProtocolFileError([Issue(source, None, "", "nested too deeply")]) from None
     finally:
         loader.dispose()
     if not isinstance(data, dict):

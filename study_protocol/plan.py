@@ -72,6 +72,12 @@ class SessionPlan(Frozen):
         return tuple(s for s in self.steps if s.condition_id == condition_id)
 
 
+def step_count(protocol: Protocol) -> int:
+    """How many steps a session of ``protocol`` has, whatever the order: consent, each
+    condition's trials and questionnaires, and the end."""
+    return 2 + len(protocol.conditions) * (len(protocol.trials) + len(protocol.questionnaires))
+
+
 def build_plan(protocol: Protocol, assignment: Assignment) -> SessionPlan:
     """The steps of a session of ``protocol`` in the order of ``assignment``.
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 from importlib import resources
 
 import pytest
@@ -14,6 +15,7 @@ from study_protocol import (
     load_protocol,
     parse_protocol,
     protocol_from_dict,
+    step_count,
 )
 
 from .helpers import BASE, edit, line_of
@@ -139,3 +141,31 @@ def test_errors_of_a_dict_name_the_field_without_a_line():
 
 def test_every_file_error_is_a_protocol_error_and_a_value_error():
     assert issubclass(ProtocolFileError, ProtocolError) and issubclass(ProtocolError, ValueError)
+
+
+@pytest.mark.parametrize("nested", ["[" * 1000 + "]" * 1000, "{a: " * 1000 + "}" * 1000,
+                                    "\n" + "".join("  " * i + "- x:\n" for i in range(1, 40))])
+def test_deep_nesting_is_refused_at_once_with_its_line(nested):
+    text = BASE + "description: " + nested + "\n"
+    started = time.perf_counter()
+    issue = only_issue(text)
+    assert time.perf_counter() - started < 0.5
+    assert "nested more than 12 levels deep" in issue.message
+    assert issue.line is not None and issue.line >= line_of(text, "description:")
+
+
+def test_a_file_too_long_is_refused_before_it_is_parsed():
+    issue = only_issue(BASE + "# " + "x" * 200_000 + "\n")
+    assert "a protocol has at most 200,000" in issue.message
+
+
+def test_a_cap_on_the_steps_of_a_session_names_the_trials_line():
+    many = edit(BASE, "trials:\n", "trials:\n" + "  - {kind: test, duration_s: 1}\n" * 100)
+    assert step_count(parse_protocol(many)) == 2 + 3 * (102 + 2)
+    with pytest.raises(ProtocolFileError) as info:
+        parse_protocol(many, "protocol.yaml", max_steps=300)
+    issue, = info.value.issues
+    assert (issue.field, issue.line) == ("trials", line_of(many, "trials:"))
+    assert "has 314 steps (3 conditions x (102 trials + 2 questionnaires)" in issue.message
+    assert "at most 300" in issue.message
+    assert parse_protocol(BASE, max_steps=14).name == "test"  # 2 + 3 x (2 + 2): at the cap
