@@ -1,15 +1,30 @@
 """Single-blind labels: a label a participant sees must not give away the action map.
 
-Names are compared as sequences of lower-case words, so ``"Method NOAH"``,
-``"method-noah"`` and ``"AE (Loss)"`` all match, while ``"Method A"`` does not
-match ``ae``.
+A label is compared with each name by what it *looks like*, its skeleton:
+
+- compatibility forms folded and accents dropped (NFKD): full-width ``ＮＯＡＨ`` and
+  mathematical ``𝐍𝐎𝐀𝐇`` read ``NOAH``, ``Nöah`` reads ``Noah``;
+- each remaining non-ASCII letter replaced by its ASCII look-alike from the Unicode
+  confusables (the ``confusable-homoglyphs`` package): Cyrillic ``НОАН`` and Greek
+  ``ΝΟΑΗ`` read ``NOAH``;
+- lower case; then, for the comparison with names, digits that stand for letters
+  (``n0ah``, ``5cl``: 0 o, 1 l, 3 e, 4 a, 5 s, 7 t, 8 b) and ``i`` read as ``l``.
+
+Names are compared as words (runs of letters and digits): a label gives a name away
+when some run of its whole words, joined, spells the name. So ``"Method NOAH"``,
+``"N O A H"``, ``"N-O-A-H"``, ``"no\u200bah"`` and ``"AE (Loss)"`` all match, while
+``"Method A"`` matches neither ``ae`` nor, as ``"Method A, easy"``, anything.
 """
 
 from __future__ import annotations
 
 import re
+import unicodedata
 from collections.abc import Iterable
+from functools import lru_cache
 from pathlib import PurePosixPath
+
+from confusable_homoglyphs import confusables
 
 #: The paper's variant ids and names (docs/design.md section 1) and words that describe a
 #: variant. ``study_protocol`` cannot import ``models``, so they are listed here.
@@ -19,12 +34,41 @@ REVEALING_NAMES: tuple[str, ...] = (
     "linear", "nonlinear", "autoencoder", "hypernetwork",
 )
 
-_WORD = re.compile(r"[a-z0-9]+")
+_WORD = re.compile(r"[^\W_]+")  # letters and digits of any script
+# digits read as the letters they stand for; i and l are one letter (1, l, I, i look alike)
+_AS_LETTERS = str.maketrans("0134578i", "oleastbl")
+
+
+@lru_cache(maxsize=4096)
+def _ascii_look_alike(char: str) -> str:
+    """The ASCII letter or digit ``char`` looks like (Cyrillic ``А`` -> ``A``), else ``char``."""
+    if char.isascii() or not char.isalnum():
+        return char
+    found = confusables.is_confusable(char, greedy=True, preferred_aliases=["latin"]) or []
+    for entry in found:
+        for glyph in entry["homoglyphs"]:
+            if glyph["c"].isascii() and glyph["c"].isalnum():
+                return glyph["c"]
+    return char
+
+
+def skeleton(text: str) -> str:
+    """What ``text`` looks like, lower case: compatibility forms folded, accents dropped,
+    non-ASCII letters replaced by their ASCII look-alikes (``"ＮОАН"`` -> ``"noah"``)."""
+    decomposed = unicodedata.normalize("NFKD", text)
+    return "".join(_ascii_look_alike(c) for c in decomposed if not unicodedata.combining(c)).lower()
+
+
+def look_alike_words(text: str) -> tuple[str, ...]:
+    """The words of :func:`skeleton` of ``text``: ``"Ｍethod  A"`` -> ``("method", "a")``;
+    two labels with the same words look the same to a participant."""
+    return tuple(_WORD.findall(skeleton(text)))
 
 
 def words(text: str) -> tuple[str, ...]:
-    """The lower-case alphanumeric words of ``text``: ``"AE (Loss)"`` -> ``("ae", "loss")``."""
-    return tuple(_WORD.findall(text.lower()))
+    """The words of ``text`` as names are compared: look-alikes folded, digits read as
+    letters: ``"AE (Loss)"`` -> ``("ae", "loss")``, ``"n0ah"`` -> ``("noah",)``."""
+    return tuple(w.translate(_AS_LETTERS) for w in look_alike_words(text))
 
 
 def map_name(reference: str) -> str:
@@ -36,11 +80,23 @@ def map_name(reference: str) -> str:
 
 
 def revealed_name(label: str, names: Iterable[str]) -> str | None:
-    """The longest of ``names`` whose words occur, in a row, among the words of ``label``."""
+    """The first of ``names`` (longest first) that a run of whole words of ``label``,
+    joined, spells, compared by :func:`words`; None if the label names none of them."""
     label_words = words(label)
-    for name in sorted(names, key=lambda n: len(words(n)), reverse=True):
-        name_words = words(name)
-        n = len(name_words)
-        if n and any(label_words[i:i + n] == name_words for i in range(len(label_words) - n + 1)):
+    for name in sorted(names, key=lambda n: len("".join(words(n))), reverse=True):
+        spelled = "".join(words(name))
+        if spelled and _spells(label_words, spelled):
             return name
     return None
+
+
+def _spells(label_words: tuple[str, ...], spelled: str) -> bool:
+    for start in range(len(label_words)):
+        joined = ""
+        for word in label_words[start:]:
+            joined += word
+            if not spelled.startswith(joined):
+                break
+            if joined == spelled:
+                return True
+    return False

@@ -14,7 +14,7 @@ from typing import Annotated, Literal
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, StrictStr, ValidationError, model_validator
 from pydantic_core import InitErrorDetails, PydanticCustomError
 
-from study_protocol.blinding import REVEALING_NAMES, map_name, revealed_name
+from study_protocol.blinding import REVEALING_NAMES, look_alike_words, map_name, revealed_name
 from study_protocol.errors import ProtocolError
 
 ConditionKind = Literal["mode_switching", "action_map"]
@@ -200,12 +200,15 @@ def _condition_errors(conditions: Sequence[Condition]) -> _Errors:
     errors: _Errors = []
     ids: set[str] = set()
     labels: dict[str, str] = {}
-    revealing = REVEALING_NAMES + tuple(map_name(c.map) for c in conditions if c.map)
+    # the variants' names, each map's name and each action map condition's id (a single
+    # letter gives nothing away), compared by look-alikes (study_protocol.blinding)
+    revealing = (REVEALING_NAMES + tuple(map_name(c.map) for c in conditions if c.map)
+                 + tuple(c.id for c in conditions if c.kind == "action_map" and len(c.id) > 1))
     for i, c in enumerate(conditions):
         if c.id in ids:
             errors.append((("conditions", i, "id"), f"condition id {c.id!r} is used twice", c.id))
         ids.add(c.id)
-        key = " ".join(c.label.lower().split())
+        key = " ".join(look_alike_words(c.label))  # "Method A" and "Method А" (Cyrillic) look the same
         if key in labels:
             errors.append((("conditions", i, "label"), f"label {c.label!r} is also the label of "
                            f"condition {labels[key]!r}; participants could not tell them apart", c.label))

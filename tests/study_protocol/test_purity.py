@@ -1,4 +1,5 @@
-"""study_protocol stays pure: it imports only pydantic, PyYAML and the standard library."""
+"""study_protocol stays pure: it imports only pydantic, PyYAML, the Unicode confusables table
+(confusable_homoglyphs, data and lookups only) and the standard library."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ from pathlib import Path
 import study_protocol
 
 PACKAGE = Path(study_protocol.__file__).parent
-ALLOWED = {"pydantic", "pydantic_core", "yaml", "study_protocol"}
+ALLOWED = {"pydantic", "pydantic_core", "yaml", "confusable_homoglyphs", "study_protocol"}
 # standard-library modules that would mean network, processes, storage or threads
 FORBIDDEN_STDLIB = {"socket", "http", "urllib", "subprocess", "sqlite3", "asyncio", "threading", "shutil"}
 

@@ -139,13 +139,44 @@ def test_labels_do_not_name_a_map(label, name):
     assert f"names the map {name!r}" in issue.message and "single-blind" in issue.message
 
 
+@pytest.mark.parametrize("label, name", [
+    ("N O A H", "noah"), ("N.O.A.H", "noah"), ("n0ah", "noah"), ("Method NO AH", "noah"),
+    ("\uff2e\uff2f\uff21\uff28", "noah"),  # full-width
+    ("N\u041e\u0410\u041d", "noah"),  # Cyrillic O, A and H after a Latin N
+    ("\u039d\u039f\u0391\u0397", "noah"),  # Greek capitals
+    ("\U0001d40d\U0001d40e\U0001d400\U0001d407", "noah"),  # mathematical bold
+    ("no\u200bah", "noah"),  # a zero-width space inside
+    ("N\u00f6ah", "noah"), ("5CL", "scl"), ("Method \u0410\u0415", "ae"), ("A E (L o s s)", "ae_loss"),
+    ("1inear", "linear"), ("Non-l1near", "nonlinear"),
+])
+def test_labels_do_not_name_a_map_by_a_look_alike(label, name):
+    text = edit(BASE, "label: Method C", f'label: "{label}"')
+    issue = issue_of(text)
+    assert issue.field == "conditions[2].label"
+    assert f"names the map {name!r}" in issue.message and "single-blind" in issue.message
+
+
+def test_labels_do_not_name_an_action_map_condition_s_id():
+    text = edit(edit(BASE, "id: scl", "id: fancy"), "[noah, scl]", "[noah, fancy]")
+    issue = issue_of(edit(text, "label: Method C", "label: F A N C Y"))
+    assert issue.field == "conditions[2].label" and "names the map 'fancy'" in issue.message
+
+
+@pytest.mark.parametrize("label", ["Method \u0412", "\uff2d\uff45\uff54\uff48\uff4f\uff44 B"])
+def test_labels_that_look_the_same_are_duplicates(label):
+    # a Cyrillic Ve and full-width letters look like "Method B" (the label of noah)
+    text = edit(BASE, "label: Method C", f'label: "{label}"')
+    assert "is also the label of condition 'noah'" in issue_of(text, "conditions[2].label").message
+
+
 def test_labels_do_not_name_a_custom_map_of_the_protocol():
     text = edit(edit(BASE, "maps/scl", "maps/fancy_v2.map"), "label: Method B", "label: Fancy v2")
     issue = issue_of(text)
     assert issue.field == "conditions[1].label" and "names the map 'fancy_v2'" in issue.message
 
 
-@pytest.mark.parametrize("label", ["Method E", "Maestro", "Option 3", "Blue", "Caesar"])
+@pytest.mark.parametrize("label", ["Method E", "Maestro", "Option 3", "Blue", "Caesar", "Method A, easy",
+                                   "\u041c\u0435\u0442\u043e\u0434 \u0413"])
 def test_neutral_labels_are_fine(label):
     # "Maestro" and "Caesar" hold the letters "ae" but not the word: names match whole words
     assert parse_protocol(edit(BASE, "label: Method C", f"label: {label}")).condition("scl").label == label
