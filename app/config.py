@@ -11,6 +11,8 @@
 | ``TELEOP_STUDY_MAP_ROOT`` | the project folder: a condition's ``map: maps/noah`` is relative to it |
 | ``TELEOP_STUDY_PROTOCOL`` | ``default``: the protocol of the study made at the first start |
 | ``TELEOP_STUDY_LIVE_WORKERS`` | ``true``: each live session in a worker process of its own (``false``: threads of the server) |
+| ``TELEOP_STUDY_MAX_PROTOCOL_STEPS`` | ``300``: the most steps (consent, trials, questionnaires, the end) a protocol's session may have; a larger protocol is refused when a study is made |
+| ``TELEOP_STUDY_API_DOCS`` | ``true``: ``/docs`` and ``/redoc``, their assets served by the server itself (offline); ``false`` turns them off |
 
 A well-known or short admin password ("admin", "changeme"...) is refused outside
 development. Left unset, one is generated at the first start, printed once, and
@@ -66,6 +68,9 @@ class Settings(BaseSettings):
     protocol: str = Field("default", min_length=1)  # a bundled protocol name or a YAML file
     database_wait_s: float = Field(30.0, ge=0)  # how long the start waits for the database to answer
     live_workers: bool = True  # one process per live session (app.live.worker): the loops use every core
+    # hostile input (issue 15 point 7): every participant request replays the session's steps
+    max_protocol_steps: int = Field(300, ge=3, le=100_000)
+    api_docs: bool = True  # /docs and /redoc, served without a CDN
 
     @property
     def is_development(self) -> bool:

@@ -57,7 +57,8 @@ def ensure_default_study(db: Database, settings: Settings) -> int:
         if studies:
             return studies[0].id
         name, text = protocol_text(settings.protocol)
-        parse_protocol(text, name)  # a bad protocol stops the start with its line and field
+        # a bad protocol stops the start with its line and field
+        parse_protocol(text, name, max_steps=settings.max_protocol_steps)
         return storage.create_study(s, name=DEFAULT_STUDY, protocol_name=name, protocol_yaml=text).id
 
 

@@ -9,7 +9,7 @@ from fastapi.responses import JSONResponse
 from sqlalchemy.exc import DBAPIError, OperationalError
 
 from app import storage
-from app.live.errors import ConditionError, LiveError
+from app.live.errors import ConditionError, LiveError, MapReferenceError
 from app.services.demos import DemoError
 from study_protocol import ProtocolError, ResponseError, TransitionError
 
@@ -23,6 +23,7 @@ _STATUS: list[tuple[type[Exception], int]] = [
     (TransitionError, 409),
     (ResponseError, 422),
     (ProtocolError, 422),
+    (MapReferenceError, 422),
     (ConditionError, 503),
     (LiveError, 409),
     (DemoError, 422),

@@ -28,6 +28,11 @@ class ConditionError(LiveError, ValueError):
     """A condition that cannot be run (no map given, the map folder cannot be loaded)."""
 
 
+class MapReferenceError(ConditionError):
+    """A condition's map reference that leads outside the server's map root: the protocol's
+    fault (refused with 422), said without telling what exists on the server."""
+
+
 class TrialError(LiveError, RuntimeError):
     """A trial command that does not fit the session's state (pause with no trial running,
     start while one runs)."""

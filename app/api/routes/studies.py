@@ -47,8 +47,8 @@ def create_study(body: StudyIn, ctx: CtxDep, db: SessionDep, _: CurrentAdmin) ->
                                         "send a protocol file's text as protocol_yaml")
     name, text = (protocol_text(body.protocol) if body.protocol is not None
                   else ("uploaded", body.protocol_yaml))
-    protocol = parse_protocol(text, f"protocol of study {body.name!r}")
-    ctx.conditions.check(protocol)  # every map loads, before anyone is enrolled
+    protocol = parse_protocol(text, f"protocol of study {body.name!r}", max_steps=ctx.settings.max_protocol_steps)
+    ctx.conditions.check(protocol)  # every map is under the map root and loads, before anyone is enrolled
     study = storage.create_study(db, name=body.name, protocol_name=name, protocol_yaml=text)
     return study_out(ctx, db, study)
 
