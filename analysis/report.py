@@ -10,6 +10,7 @@ as PNG files.
 from __future__ import annotations
 
 import base64
+import hashlib
 from html import escape
 from pathlib import Path
 
@@ -34,6 +35,12 @@ th{background:#f3f3f3}
 .note{color:#555;font-size:.9em}
 img{max-width:100%;border:1px solid #eee;margin:.4em 0}
 """
+#: the Content-Security-Policy the report works under (for a server that serves it): its one
+#: inline style by hash and its embedded figures, nothing else (no script, no fetch, no form)
+CONTENT_SECURITY_POLICY = (
+    "default-src 'none'; "
+    f"style-src 'sha256-{base64.b64encode(hashlib.sha256(_STYLE.encode()).digest()).decode()}'; "
+    "img-src data:; base-uri 'none'; form-action 'none'; frame-ancestors 'none'")
 _CAPTIONS = {
     "tlx_violin": "Raw NASA-TLX per mapping (as the paper's Fig. 6).",
     "likert": "Likert ratings per item, significant pairs marked (as the paper's Fig. 7).",

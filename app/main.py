@@ -11,8 +11,10 @@ from __future__ import annotations
 import sys
 import time
 from contextlib import asynccontextmanager
+from functools import partial
 
 from fastapi import FastAPI
+from fastapi_offline import FastAPIOffline
 
 from app import __version__
 from app.api.errors import install_error_handlers
@@ -78,9 +80,12 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             ctx.live.close()
             ctx.db.dispose()
 
-    app = FastAPI(title="teleop-study", version=__version__, lifespan=lifespan,
-                  description="Run user studies of data-driven teleoperation: the protocol, live "
-                              "sessions in simulation, and everything they record.")
+    # /docs and /redoc load Swagger UI and ReDoc from the installed fastapi-offline package,
+    # not from a CDN: the lab's machine may have no internet
+    make = FastAPIOffline if settings.api_docs else partial(FastAPI, docs_url=None, redoc_url=None)
+    app = make(title="teleop-study", version=__version__, lifespan=lifespan,
+               description="Run user studies of data-driven teleoperation: the protocol, live "
+                           "sessions in simulation, and everything they record.")
     install_error_handlers(app)
     app.include_router(api_router())
     app.include_router(viser_relay_router(lambda key: app.state.ctx.live.port_of_key(key),

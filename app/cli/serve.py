@@ -32,8 +32,8 @@ def run(args: argparse.Namespace) -> int:
     except ConfigError as exc:
         print(f"teleop-study serve: {exc}", file=sys.stderr)
         return 2
-    print(f"teleop-study: serving on http://{settings.host}:{settings.port}/ "
-          f"(API docs at /docs)", file=sys.stderr, flush=True)
+    docs = " (API docs at /docs)" if settings.api_docs else ""
+    print(f"teleop-study: serving on http://{settings.host}:{settings.port}/{docs}", file=sys.stderr, flush=True)
     uvicorn.run(create_app(settings), host=settings.host, port=settings.port, log_level="warning",
                 ws_per_message_deflate=False, ws_max_size=65536, timeout_graceful_shutdown=5)
     return 0

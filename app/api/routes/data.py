@@ -1,4 +1,9 @@
-"""The study's data for the experimenter: the CSV export as a zip, and the analysis report."""
+"""The study's data for the experimenter: the CSV export as a zip, and the analysis report.
+
+The report is HTML made of the study's data (labels, notes, codes a lab typed): it is
+served under the report's own Content-Security-Policy (its inline style and embedded
+figures, no script), with ``nosniff`` and no caching, as the dashboard's pages are.
+"""
 
 from __future__ import annotations
 
@@ -10,6 +15,7 @@ from starlette.concurrency import run_in_threadpool
 
 from app import storage
 from app.api.deps import CtxDep, CurrentAdmin, RowId, SessionDep
+from app.api.routes.pages import PAGE_HEADERS
 from analysis.errors import AnalysisError
 
 router = APIRouter(prefix="/api/admin/data", tags=["admin: data"])
@@ -46,8 +52,10 @@ async def report(study_id: RowId, ctx: CtxDep, db: SessionDep, _: CurrentAdmin) 
     def build() -> str:
         return render_report(load_db(ctx.settings.database_url, study=name), title=f"Study analysis: {name}")[0]
 
+    from analysis.report import CONTENT_SECURITY_POLICY
+
     try:
         html = await run_in_threadpool(build)
     except AnalysisError as exc:
         raise HTTPException(422, f"no report yet: {exc}") from None
-    return HTMLResponse(html)
+    return HTMLResponse(html, headers={**PAGE_HEADERS, "Content-Security-Policy": CONTENT_SECURITY_POLICY})
