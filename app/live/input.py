@@ -42,6 +42,7 @@ from __future__ import annotations
 
 import json
 import math
+import sys
 from dataclasses import dataclass
 from typing import Any, Literal
 
@@ -111,9 +112,26 @@ def _refuse_constant(name: str) -> Any:
     raise InputError("bad_json", f"{name} is not allowed: numbers must be finite")
 
 
+#: digits of the largest integer a double holds (about 1.8e308); a longer literal is past it
+_MAX_INT_DIGITS = len(str(int(sys.float_info.max)))
+
+
+def _parse_int(literal: str) -> int:
+    """An integer literal of a frame; one past the range of a double is refused like
+    Infinity, since no client number can hold it (and float() of it would overflow)."""
+    digits = literal.lstrip("-")
+    if len(digits) > _MAX_INT_DIGITS or int(digits) > sys.float_info.max:
+        sign = "-" if literal.startswith("-") else ""
+        shown = literal if len(digits) <= 24 else f"{sign}{digits[:12]}... ({len(digits)} digits)"
+        raise InputError("bad_json", f"the integer {shown} is too large: numbers must be finite "
+                                     "doubles (at most about 1.8e308)")
+    return int(literal)
+
+
 def decode_frame(raw: str | bytes) -> Any:
     """The JSON value of a frame; InputError for an oversized frame, bad UTF-8, bad JSON,
-    NaN or Infinity literals, or nesting too deep to parse."""
+    NaN or Infinity literals, an integer past the range of a double, or nesting too deep
+    to parse."""
     if len(raw) > MAX_FRAME_BYTES:
         raise InputError("too_large", f"message too large: more than {MAX_FRAME_BYTES} bytes")
     if isinstance(raw, (bytes, bytearray, memoryview)):
@@ -128,7 +146,7 @@ def decode_frame(raw: str | bytes) -> Any:
     else:
         raise InputError("bad_encoding", f"message must be text or bytes, got {type(raw).__name__}")
     try:
-        return json.loads(text, parse_constant=_refuse_constant)
+        return json.loads(text, parse_constant=_refuse_constant, parse_int=_parse_int)
     except json.JSONDecodeError as exc:
         raise InputError("bad_json", f"not valid JSON: {exc.msg} at character {exc.pos}") from None
     except RecursionError:
@@ -139,9 +157,15 @@ def _is_number(value: Any) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool)
 
 
+def _is_finite_number(value: Any) -> bool:
+    """A number (not a bool) that is finite; an int of any size counts (math.isfinite would
+    overflow on one past a double's range)."""
+    return _is_number(value) and (isinstance(value, int) or math.isfinite(value))
+
+
 def finite_number(value: Any, where: str, lo: float, hi: float) -> float:
     """``value`` as a float if it is a finite number (not a bool) in [lo, hi]."""
-    if not _is_number(value) or not math.isfinite(value) or not lo <= value <= hi:
+    if not _is_finite_number(value) or not lo <= value <= hi:
         raise InputError("bad_field", f"{where} must be a finite number in [{lo:g}, {hi:g}]")
     return float(value)
 
@@ -159,10 +183,10 @@ def parse_axes(value: Any) -> tuple[tuple[float, float], bool]:
         raise InputError("bad_field", "axes must be a list of 2 numbers")
     out = []
     for i, v in enumerate(value):
-        if not _is_number(v) or not math.isfinite(v):
+        if not _is_finite_number(v):
             raise InputError("bad_field", f"axes[{i}] must be a finite number in [-1, 1]")
-        out.append(min(max(float(v), -1.0), 1.0))
-    return (out[0], out[1]), out != [float(v) for v in value]
+        out.append(float(min(max(v, -1.0), 1.0)))  # clamped before float(): a huge int never overflows
+    return (out[0], out[1]), any(o != v for o, v in zip(out, value))
 
 
 def parse_buttons(value: Any) -> ButtonCounts:

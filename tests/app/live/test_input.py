@@ -68,6 +68,22 @@ def test_a_number_too_large_for_a_float_is_not_finite():
     assert (error.code, error.message) == ("bad_field", "axes[1] must be a finite number in [-1, 1]")
 
 
+@pytest.mark.parametrize("where", ["axes[0]", "t", "seq", "buttons.reset", "rtt_ms", "render_fps"])
+def test_an_integer_past_a_double_s_range_is_refused_with_an_error_reply(where):
+    huge = "1" + "0" * 400  # JSON allows it; float() of it overflows
+    raw = {"axes[0]": frame().replace("0.25", huge), "t": frame().replace("12.5", huge),
+           "seq": frame().replace('"seq": 1', f'"seq": {huge}'),
+           "buttons.reset": frame().replace('"reset": 0', f'"reset": -{huge}'),
+           "rtt_ms": f'{{"type": "ping", "t": 5, "rtt_ms": {huge}}}',
+           "render_fps": f'{{"type": "page", "view": true, "input": "gamepad", "render_fps": {huge}}}'}[where]
+    error = refused(raw)
+    assert error.code == "bad_json"
+    assert error.message.startswith("the integer 100000000000... (401 digits) is too large") or \
+        error.message.startswith("the integer -100000000000... (401 digits) is too large"), error.message
+    assert len(json.dumps(error.to_message())) < 200
+    assert parse_message(frame(seq=2 ** 53)).seq == 2 ** 53  # large, in range: still fine
+
+
 @pytest.mark.parametrize("fields, text", [
     ({"seq": 10 ** 30}, "seq must be an integer in [0, 9007199254740992]"),
     ({"seq": 1e30}, "seq must be an integer in [0, 9007199254740992]"),

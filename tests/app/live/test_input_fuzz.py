@@ -16,11 +16,15 @@ from app.live.input import MAX_COUNT, MAX_SEQ, InputMessage, PingMessage, Visibi
 
 FUZZ = settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
-scalars = (st.none() | st.booleans() | st.integers(min_value=-2 ** 70, max_value=2 ** 70)
+# integers past a double's range (about 1.8e308): JSON holds them, float() of them overflows
+past_float = (st.integers(min_value=2 ** 1024, max_value=10 ** 400)
+              | st.integers(min_value=-10 ** 400, max_value=-2 ** 1024))
+scalars = (st.none() | st.booleans() | st.integers(min_value=-2 ** 70, max_value=2 ** 70) | past_float
            | st.floats(allow_nan=True, allow_infinity=True) | st.text(max_size=20))
 json_values = st.recursive(scalars, lambda inner: st.lists(inner, max_size=4)
                            | st.dictionaries(st.text(max_size=10), inner, max_size=4), max_leaves=12)
-numbers = st.integers(min_value=-2 ** 60, max_value=2 ** 60) | st.floats(allow_nan=True, allow_infinity=True)
+numbers = (st.integers(min_value=-2 ** 60, max_value=2 ** 60) | past_float
+           | st.floats(allow_nan=True, allow_infinity=True))
 axes = st.lists(numbers | st.booleans() | st.text(max_size=3), min_size=0, max_size=3)
 buttons = st.dictionaries(st.sampled_from(["gripper", "reset", "mode", "jump"]),
                           numbers | st.booleans() | st.none(), max_size=4)
