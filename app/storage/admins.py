@@ -2,6 +2,9 @@
 
 Rate limiting is the caller's policy: :func:`count_failed_logins` tells how
 many attempts failed for a user name or a client address since a time.
+
+A password change ends every login session of the account: whoever logged in with
+the old password (a colleague who left, a stolen cookie) is logged out.
 """
 
 from __future__ import annotations
@@ -11,7 +14,7 @@ from functools import cache
 
 from argon2 import PasswordHasher
 from argon2.exceptions import InvalidHashError, VerificationError
-from sqlalchemy import func, select
+from sqlalchemy import func, select, update
 from sqlalchemy.orm import Session
 
 from app.db.models import AdminUser, LoginAttempt, LoginSession
@@ -52,7 +55,8 @@ def create_admin(session: Session, *, username: str, password: str) -> AdminUser
 def ensure_admin(session: Session, *, username: str, password: str) -> AdminUser:
     """The account ``username`` with this password: created, or its password replaced.
 
-    For the server's start, from the configured ``ADMIN_PASSWORD``.
+    For the server's start, from the configured ``ADMIN_PASSWORD``. A replaced password
+    ends the account's login sessions, in the same commit.
     """
     admin = session.scalars(select(AdminUser).where(AdminUser.username == username)).one_or_none()
     if admin is None:
@@ -60,6 +64,8 @@ def ensure_admin(session: Session, *, username: str, password: str) -> AdminUser
     if not _verifies(admin.password_hash, password):
         with committing(session):
             admin.password_hash = _hasher.hash(_check_password(password))
+            session.execute(update(LoginSession).where(
+                LoginSession.admin_id == admin.id, LoginSession.ended_at.is_(None)).values(ended_at=aware(None)))
     return admin
 
 

@@ -57,6 +57,21 @@ def test_ensure_admin_creates_then_follows_the_configured_password(session):
     assert storage.authenticate_admin(session, username="admin", password="second password")
 
 
+def test_a_password_change_ends_the_login_sessions_and_the_same_password_keeps_them(session):
+    admin = storage.ensure_admin(session, username="admin", password="first password")
+    other = storage.create_admin(session, username="colleague", password="their password")
+    _, old = storage.create_login_session(session, admin_id=admin.id)
+    _, theirs = storage.create_login_session(session, admin_id=other.id)
+    storage.ensure_admin(session, username="admin", password="first password")  # a restart, no change
+    assert storage.admin_by_session_token(session, token=old).id == admin.id
+    storage.ensure_admin(session, username="admin", password="second password")
+    with pytest.raises(storage.InvalidTokenError, match="ended"):
+        storage.admin_by_session_token(session, token=old)
+    assert storage.admin_by_session_token(session, token=theirs).id == other.id  # another account's stays
+    _, new = storage.create_login_session(session, admin_id=admin.id)
+    assert storage.admin_by_session_token(session, token=new).id == admin.id
+
+
 def test_login_sessions_expire_and_end(session, admin):
     login, token = storage.create_login_session(session, admin_id=admin.id,
                                                 lifetime=timedelta(hours=1), now=T0)
