@@ -11,7 +11,7 @@ from pydantic import Field
 
 from app import storage
 from app.api.deps import ADMIN_COOKIE, CtxDep, CurrentAdmin
-from app.api.live_socket import serve_live_socket
+from app.api.live_socket import close_quietly, serve_live_socket
 from app.api.schemas import Strict
 from app.services.demos import DemoError, DemoSession, check_name, summary
 
@@ -124,7 +124,8 @@ async def demo_socket(websocket: WebSocket, key: str) -> None:
         return
     await websocket.accept()
     runtime = await asyncio.to_thread(lambda: ctx.demos.runtime)
-    await serve_live_socket(websocket, runtime, runtime.open_input())
+    if await serve_live_socket(websocket, runtime, runtime.open_input()) == "session_ended":
+        await close_quietly(websocket, 4409, "the recording session has ended")
 
 
 __all__ = ["router", "DemoError"]

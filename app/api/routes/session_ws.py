@@ -11,6 +11,10 @@ One link open in two tabs: the newest connection controls the robot
 "message": ...}`` and its input is ignored until the newer one closes (then
 ``"active": true``). Nothing is closed, so a page that reconnects on its own
 does not take control back and forth.
+
+When the live session ends under an open socket, the server closes it: 4409 "this
+session is over" once the participant has finished or withdrawn (the page stays on its
+last screen), else 1012 (the session is being restarted: the page reconnects).
 """
 
 from __future__ import annotations
@@ -22,11 +26,25 @@ from fastapi import APIRouter, WebSocket
 from sqlalchemy.exc import DBAPIError
 
 from app import storage
-from app.api.live_socket import serve_live_socket
+from app.api.live_socket import close_quietly, serve_live_socket
 from app.live.control import control_message
 
 log = logging.getLogger(__name__)
 router = APIRouter()
+
+SESSION_OVER = (4409, "this session is over")
+SESSION_RESTARTS = (1012, "the live session ended; reconnecting")
+
+
+def _session_over(ctx, participant_id: int) -> bool:
+    """Whether the participant's session is over (finished or withdrawn); a database that
+    cannot be reached counts as not over (the page comes back and is told then)."""
+    try:
+        with ctx.db.session() as s:
+            participant = storage.get_participant(s, participant_id=participant_id)
+            return ctx.flow.where(s, participant).state.status != "active"
+    except (storage.StorageError, DBAPIError):
+        return False
 
 
 @router.websocket("/ws/session/{token}")
@@ -63,6 +81,9 @@ async def session_socket(websocket: WebSocket, token: str) -> None:
 
     seat = ctx.live.seats.join(pid, control_changed)
     try:
-        await serve_live_socket(websocket, runtime, channel, outbox)  # closes the channel: the robot stops
+        ending = await serve_live_socket(websocket, runtime, channel, outbox)  # closes the channel: the robot stops
     finally:
         ctx.live.seats.leave(seat)  # ... until the newest remaining one sends input
+    if ending == "session_ended":
+        over = await asyncio.to_thread(_session_over, ctx, pid)
+        await close_quietly(websocket, *(SESSION_OVER if over else SESSION_RESTARTS))
