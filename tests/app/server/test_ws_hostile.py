@@ -31,6 +31,8 @@ HOSTILE = {
     "unknown_type": json.dumps({"type": "teleport", "to": [0, 0, 0]}),
     "oversized": frame(pad="x" * 10_000),
     "array": "[1, 2, 3]",
+    "huge_integer": frame(axes=[0, 0]).replace("[0, 0]", "[1" + "0" * 400 + ", 0]"),
+    "huge_counter": frame().replace('"mode": 0', '"mode": 1' + "0" * 400),
 }
 
 
