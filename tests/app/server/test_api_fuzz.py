@@ -11,6 +11,7 @@ import httpx
 import pytest
 import schemathesis
 from hypothesis import HealthCheck, settings
+from hypothesis import strategies as st
 
 from tests.app.server.conftest import ADMIN_PASSWORD, ServerProcess
 
@@ -43,6 +44,26 @@ def app_schema() -> dict:
 
 
 schema = schemathesis.openapi.from_dict(app_schema()).exclude(path=LOGOUT)
+
+# integers past a double's range (1 followed by 400 zeros): JSON holds them, float() overflows
+PAST_FLOAT = st.integers(min_value=2 ** 1024, max_value=10 ** 400) | st.integers(min_value=-10 ** 400,
+                                                                                  max_value=-2 ** 1024)
+
+
+@st.composite
+def _with_huge_integers(draw, value):
+    """``value`` with some of its scalars (numbers, strings, ...) replaced by huge integers."""
+    if isinstance(value, dict):
+        return {k: draw(_with_huge_integers(v)) for k, v in value.items()}
+    if isinstance(value, list):
+        return [draw(_with_huge_integers(v)) for v in value]
+    return draw(PAST_FLOAT) if draw(st.booleans()) else value
+
+
+@schema.hook
+def flatmap_body(context, body):
+    """Half of the generated bodies carry integers past float range where scalars were."""
+    return st.just(body) | _with_huge_integers(body)
 
 
 FUZZ = settings(max_examples=EXAMPLES, deadline=None, derandomize=True, suppress_health_check=list(HealthCheck))
