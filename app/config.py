@@ -14,6 +14,8 @@
 | ``TELEOP_STUDY_LIVE_WORKERS`` | ``true``: each live session in a worker process of its own (``false``: threads of the server) |
 | ``TELEOP_STUDY_LIVE_IDLE_CLOSE_S`` | ``60``: a live session whose page has gone this long [s], outside a trial, is closed |
 | ``TELEOP_STUDY_LIVE_AWAY_CLOSE_S`` | ``600``: the same with a trial running (it ends as aborted and is offered again) |
+| ``TELEOP_STUDY_MAX_PROTOCOL_STEPS`` | ``300``: the most steps (consent, trials, questionnaires, the end) a protocol's session may have; a larger protocol is refused when a study is made |
+| ``TELEOP_STUDY_API_DOCS`` | ``true``: ``/docs`` and ``/redoc``, their assets served by the server itself (offline); ``false`` turns them off |
 
 A well-known or short admin password ("admin", "changeme"...) is refused outside
 development. Left unset, one is generated at the first start, printed once, and
@@ -74,6 +76,9 @@ class Settings(BaseSettings):
     # a live session whose page has gone (no socket) this long [s] is closed and its worker ends:
     live_idle_close_s: float = Field(60.0, gt=0)  # outside a trial
     live_away_close_s: float = Field(600.0, gt=0)  # with a trial running (its clock held meanwhile)
+    # every participant request replays the session's steps: a protocol has at most this many
+    max_protocol_steps: int = Field(300, ge=3, le=100_000)
+    api_docs: bool = True  # /docs and /redoc, served without a CDN
 
     @property
     def is_development(self) -> bool:

@@ -14,7 +14,7 @@ from typing import Annotated, Literal
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, StrictStr, ValidationError, model_validator
 from pydantic_core import InitErrorDetails, PydanticCustomError
 
-from study_protocol.blinding import REVEALING_NAMES, map_name, revealed_name
+from study_protocol.blinding import REVEALING_NAMES, look_alike_words, map_name, revealed_name
 from study_protocol.errors import ProtocolError
 
 ConditionKind = Literal["mode_switching", "action_map"]
@@ -25,6 +25,8 @@ CounterbalancingMethod = Literal["latin_square", "random"]
 
 _SNAKE = re.compile(r"[a-z][a-z0-9]*(?:_[a-z0-9]+)*")
 _MAX_ID = 40
+#: the largest seed: the database stores it as a signed 64-bit integer (BIGINT)
+MAX_SEED = 2 ** 63 - 1
 
 
 class Frozen(BaseModel):
@@ -63,6 +65,12 @@ def _check_map_reference(value: str) -> str:
     if value.startswith(("/", "\\", "~")) or re.match(r"[A-Za-z]:[\\/]", value):
         raise rule_error(f"{value!r} is an absolute path; give a path relative to the protocol file "
                          "or a map name, so the protocol works on any machine")
+    return value
+
+
+def _check_seed(value: int) -> int:
+    if value > MAX_SEED:
+        raise rule_error(f"a seed is at most {MAX_SEED} (2**63 - 1: it is stored as a 64-bit integer)")
     return value
 
 
@@ -148,7 +156,7 @@ class Protocol(Frozen):
     first: Identifier | None = None
     counterbalanced: tuple[Identifier, ...] = ()
     counterbalancing: CounterbalancingMethod = "latin_square"
-    seed: int = Field(0, ge=0, strict=True)
+    seed: Annotated[int, Field(ge=0, strict=True), AfterValidator(_check_seed)] = 0
     trials: tuple[TrialSpec, ...] = Field(min_length=1)
     questionnaires: tuple[InstrumentId, ...] = ("nasa_tlx", "likert")
     outcomes: tuple[OutcomeId, ...] = Field(("grab", "pour", "dispose"), min_length=1)
@@ -192,12 +200,15 @@ def _condition_errors(conditions: Sequence[Condition]) -> _Errors:
     errors: _Errors = []
     ids: set[str] = set()
     labels: dict[str, str] = {}
-    revealing = REVEALING_NAMES + tuple(map_name(c.map) for c in conditions if c.map)
+    # the variants' names, each map's name and each action map condition's id (a single
+    # letter gives nothing away), compared by look-alikes (study_protocol.blinding)
+    revealing = (REVEALING_NAMES + tuple(map_name(c.map) for c in conditions if c.map)
+                 + tuple(c.id for c in conditions if c.kind == "action_map" and len(c.id) > 1))
     for i, c in enumerate(conditions):
         if c.id in ids:
             errors.append((("conditions", i, "id"), f"condition id {c.id!r} is used twice", c.id))
         ids.add(c.id)
-        key = " ".join(c.label.lower().split())
+        key = " ".join(look_alike_words(c.label))  # "Method A" and "Method А" (Cyrillic) look the same
         if key in labels:
             errors.append((("conditions", i, "label"), f"label {c.label!r} is also the label of "
                            f"condition {labels[key]!r}; participants could not tell them apart", c.label))

@@ -1,4 +1,9 @@
-"""The study's data for the experimenter: the CSV export as a zip, and the analysis report."""
+"""The study's data for the experimenter: the CSV export as a zip, and the analysis report.
+
+The report is HTML made of the study's data (labels, notes, codes a lab typed): it is
+served under the report's own Content-Security-Policy (its inline style and embedded
+figures, no script), with ``nosniff`` and no caching, as the dashboard's pages are.
+"""
 
 from __future__ import annotations
 
@@ -9,6 +14,7 @@ from fastapi.responses import FileResponse, HTMLResponse
 
 from app import storage
 from app.api.deps import CtxDep, CurrentAdmin, RowId, SessionDep
+from app.api.routes.pages import PAGE_HEADERS
 from analysis.errors import AnalysisError
 
 router = APIRouter(prefix="/api/admin/data", tags=["admin: data"])
@@ -39,7 +45,7 @@ def export_zip(study_id: RowId, ctx: CtxDep, db: SessionDep, background: Backgro
 @router.get("/studies/{study_id}/report", response_class=HTMLResponse)
 def report(study_id: RowId, ctx: CtxDep, db: SessionDep, _: CurrentAdmin) -> HTMLResponse:
     """The analysis report of the study (statistics, figures), as one offline HTML page."""
-    from analysis.report import render_report
+    from analysis.report import CONTENT_SECURITY_POLICY, render_report
     from analysis.tables import load_db
 
     name = study_name(db, study_id)
@@ -47,4 +53,4 @@ def report(study_id: RowId, ctx: CtxDep, db: SessionDep, _: CurrentAdmin) -> HTM
         html = render_report(load_db(ctx.settings.database_url, study=name), title=f"Study analysis: {name}")[0]
     except AnalysisError as exc:
         raise HTTPException(422, f"no report yet: {exc}") from None
-    return HTMLResponse(html)
+    return HTMLResponse(html, headers={**PAGE_HEADERS, "Content-Security-Policy": CONTENT_SECURITY_POLICY})
