@@ -11,6 +11,10 @@
 | ``TELEOP_STUDY_MAP_ROOT`` | the project folder: a condition's ``map: maps/noah`` is relative to it |
 | ``TELEOP_STUDY_PROTOCOL`` | ``default``: the protocol of the study made at the first start |
 | ``TELEOP_STUDY_LIVE_WORKERS`` | ``true``: each live session in a worker process of its own (``false``: threads of the server) |
+| ``TELEOP_STUDY_MAX_BODY_BYTES`` | ``2097152`` (2 MiB): a larger request body is refused with 413 before it is read |
+| ``TELEOP_STUDY_MAX_SOCKETS_PER_LINK`` | ``4``: WebSockets one participant link may have opening or open at once |
+| ``TELEOP_STUDY_ALLOWED_ORIGINS`` | none: origins besides the server's own that may send admin writes, comma-separated (``https://study.example.org``, the public address behind a proxy) |
+| ``TELEOP_STUDY_TRUSTED_PROXIES`` | none: addresses or networks (``10.0.0.5``, ``172.16.0.0/12``) whose ``X-Forwarded-For`` and ``X-Forwarded-Proto`` are believed, comma-separated |
 
 A well-known or short admin password ("admin", "changeme"...) is refused outside
 development. Left unset, one is generated at the first start, printed once, and
@@ -19,13 +23,15 @@ only its hash is kept; later starts keep the stored account.
 
 from __future__ import annotations
 
+import ipaddress
 from pathlib import Path
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
+from urllib.parse import urlsplit
 
 from pydantic import (
     AliasChoices, Field, SecretStr, ValidationError, field_validator, model_validator,
 )
-from pydantic_settings import BaseSettings, SettingsConfigDict
+from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
 
 from app.db.engine import normalise_url
 from app.storage.errors import DatabaseURLError
@@ -66,6 +72,11 @@ class Settings(BaseSettings):
     protocol: str = Field("default", min_length=1)  # a bundled protocol name or a YAML file
     database_wait_s: float = Field(30.0, ge=0)  # how long the start waits for the database to answer
     live_workers: bool = True  # one process per live session (app.live.worker): the loops use every core
+    # a protocol upload (200,000 characters, JSON-escaped) fits well under the default
+    max_body_bytes: int = Field(2 * 1024 * 1024, ge=1024)
+    max_sockets_per_link: int = Field(4, ge=2, le=64)  # 2: a reconnecting page and the one it replaces
+    allowed_origins: Annotated[tuple[str, ...], NoDecode] = ()
+    trusted_proxies: Annotated[tuple[str, ...], NoDecode] = ()
 
     @property
     def is_development(self) -> bool:
@@ -79,6 +90,23 @@ class Settings(BaseSettings):
         except DatabaseURLError as exc:
             raise ValueError(str(exc)) from None
         return value
+
+    @field_validator("allowed_origins", mode="before")
+    @classmethod
+    def _origins(cls, value: Any) -> tuple[str, ...]:
+        return tuple(normalise_origin(item) for item in _comma_list(value))
+
+    @field_validator("trusted_proxies", mode="before")
+    @classmethod
+    def _proxies(cls, value: Any) -> tuple[str, ...]:
+        items = _comma_list(value)
+        for item in items:
+            try:
+                ipaddress.ip_network(item, strict=False)
+            except ValueError:
+                raise ValueError(f"{item!r} is not an IP address or network (e.g. 10.0.0.5 or "
+                                 "172.16.0.0/12)") from None
+        return items
 
     @model_validator(mode="after")
     def _no_default_secret(self) -> Settings:
@@ -105,6 +133,26 @@ def _password_problem(password: SecretStr) -> str | None:
     if len(value) < MIN_PASSWORD_LENGTH:
         return f"is shorter than {MIN_PASSWORD_LENGTH} characters"
     return None
+
+
+def _comma_list(value: Any) -> tuple[str, ...]:
+    """``"a, b"`` or a sequence -> ``("a", "b")`` (blanks dropped)."""
+    items = value.split(",") if isinstance(value, str) else list(value or ())
+    return tuple(str(item).strip() for item in items if str(item).strip())
+
+
+def normalise_origin(value: str) -> str:
+    """``"HTTPS://Study.example.org/"`` -> ``"https://study.example.org"``: the form a
+    browser sends in ``Origin`` (scheme, host and a port other than the default)."""
+    parts = urlsplit(value.strip())
+    if parts.scheme not in ("http", "https") or not parts.hostname or parts.path not in ("", "/") \
+            or parts.query or parts.fragment or parts.username:
+        raise ValueError(f"{value!r} is not an origin such as https://study.example.org or "
+                         "http://10.0.0.5:8000 (a scheme, a host, maybe a port; no path)")
+    port = parts.port
+    default = {"http": 80, "https": 443}[parts.scheme]
+    host = parts.hostname if ":" not in parts.hostname else f"[{parts.hostname}]"
+    return f"{parts.scheme}://{host}" + (f":{port}" if port not in (None, default) else "")
 
 
 def env_name(field: str) -> str:

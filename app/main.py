@@ -18,6 +18,7 @@ from app import __version__
 from app.api.errors import install_error_handlers
 from app.api.main import api_router
 from app.api.routes.viser_relay import viser_relay_router
+from app.api.socket_cap import LinkSockets
 from app.config import Settings, load_settings
 from app.context import ServerContext
 from app.db import Database
@@ -78,10 +79,14 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             ctx.live.close()
             ctx.db.dispose()
 
+    # max_body_size: Starlette's body limit answers 413 as soon as the Content-Length, or
+    # the bytes streamed so far, pass it; the app never holds more than the limit
     app = FastAPI(title="teleop-study", version=__version__, lifespan=lifespan,
+                  max_body_size=settings.max_body_bytes,
                   description="Run user studies of data-driven teleoperation: the protocol, live "
                               "sessions in simulation, and everything they record.")
     install_error_handlers(app)
+    app.state.link_sockets = LinkSockets(settings.max_sockets_per_link)
     app.include_router(api_router())
     app.include_router(viser_relay_router(lambda key: app.state.ctx.live.port_of_key(key),
                                           head_script="/static/js/view-reporter.js"))

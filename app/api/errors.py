@@ -2,10 +2,15 @@
 
 from __future__ import annotations
 
+import json
 import logging
+from typing import Any
 
 from fastapi import FastAPI, Request
+from fastapi.encoders import jsonable_encoder
+from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
+from starlette.exceptions import HTTPException as StarletteHTTPException
 from sqlalchemy.exc import DBAPIError, OperationalError
 
 from app import storage
@@ -35,6 +40,40 @@ DATABASE_AWAY = ("the database cannot be reached right now (or is busy); nothing
                  "trials go on and keep their samples; try again in a moment")
 
 
+#: a 422 quotes at most this much of each bad value [characters] ...
+MAX_ECHO_CHARS = 200
+#: ... and lists at most this many problems (a body of 100,000 bad items is not echoed item by item)
+MAX_LISTED_ERRORS = 20
+
+
+def excerpt(value: Any, limit: int = MAX_ECHO_CHARS) -> Any:
+    """``value`` as a 422 may quote it: unchanged when its JSON is short, else the start of
+    that JSON with how long it was (``'{"a": "xxx... (5000003 characters in all)'``)."""
+    try:
+        text = json.dumps(jsonable_encoder(value), ensure_ascii=False)
+    except (TypeError, ValueError):
+        text = repr(value)
+    if len(text) <= limit:
+        return value
+    return f"{text[:limit]}... ({len(text)} characters in all)"
+
+
+def trimmed_validation_errors(errors: list[dict]) -> list[dict]:
+    """The first :data:`MAX_LISTED_ERRORS` errors, each quoting at most an excerpt of its
+    ``input`` and ``ctx``."""
+    out = []
+    for error in errors[:MAX_LISTED_ERRORS]:
+        error = dict(error)
+        for key in ("input", "ctx"):
+            if key in error:
+                error[key] = excerpt(error[key])
+        out.append(error)
+    if len(errors) > MAX_LISTED_ERRORS:
+        out.append({"type": "too_many_errors", "loc": [], "input": None,
+                    "msg": f"and {len(errors) - MAX_LISTED_ERRORS} more problems not listed"})
+    return out
+
+
 def status_of(exc: Exception) -> int:
     for kind, code in _STATUS:
         if isinstance(exc, kind):
@@ -51,6 +90,23 @@ def install_error_handlers(app: FastAPI) -> None:
 
     for kind in (storage.StorageError, ProtocolError, LiveError, DemoError):
         app.add_exception_handler(kind, handle)
+
+    async def invalid_request(_request: Request, exc: RequestValidationError) -> JSONResponse:
+        """FastAPI's 422, but quoting only an excerpt of what was sent: a 5 MB body is
+        not sent back."""
+        return JSONResponse({"detail": jsonable_encoder(trimmed_validation_errors(list(exc.errors())))},
+                            status_code=422)
+
+    app.add_exception_handler(RequestValidationError, invalid_request)
+
+    async def too_large(request: Request, _exc: StarletteHTTPException) -> JSONResponse:
+        """The body limit (``FastAPI(max_body_size=...)``) stopped reading a request."""
+        limit = request.app.max_body_size
+        return JSONResponse({"detail": f"the request body is larger than the server accepts "
+                                       f"({limit} bytes, TELEOP_STUDY_MAX_BODY_BYTES); nothing was changed"},
+                            status_code=413, headers={"Connection": "close"})
+
+    app.add_exception_handler(413, too_large)
 
     async def database_away(_request: Request, exc: Exception) -> JSONResponse:
         """The database away or busy (stopped, the network gone, SQLite locked: the driver's

@@ -14,10 +14,11 @@ ADMIN_PASSWORD = "lab-password-for-tests-7Q"
 
 class ServerProcess(LocalServer):
     """``teleop-study serve`` as a child process (:class:`app.pilot.server.LocalServer`) with
-    the tests' admin password; :meth:`kill` is a SIGKILL."""
+    the tests' admin password; :meth:`kill` is a SIGKILL. ``env`` adds settings of the child."""
 
-    def __init__(self, database_url: str, workdir: Path, protocol: str = "short") -> None:
-        super().__init__(database_url, workdir, protocol=protocol, admin_password=ADMIN_PASSWORD)
+    def __init__(self, database_url: str, workdir: Path, protocol: str = "short",
+                 env: dict[str, str] | None = None) -> None:
+        super().__init__(database_url, workdir, protocol=protocol, admin_password=ADMIN_PASSWORD, env=env)
 
     def admin(self) -> httpx.Client:
         """An HTTP client logged in as the experimenter."""
