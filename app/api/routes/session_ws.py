@@ -23,6 +23,7 @@ from sqlalchemy.exc import DBAPIError
 
 from app import storage
 from app.api.live_socket import serve_live_socket
+from app.api.socket_cap import capped_per_link
 from app.live.control import control_message
 
 log = logging.getLogger(__name__)
@@ -30,6 +31,7 @@ router = APIRouter()
 
 
 @router.websocket("/ws/session/{token}")
+@capped_per_link  # a few connections per link at once; the rest are closed with 4429
 async def session_socket(websocket: WebSocket, token: str) -> None:
     ctx = websocket.app.state.ctx
     try:

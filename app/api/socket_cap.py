@@ -1,0 +1,77 @@
+"""At most a few WebSockets per participant link at once (issue 15, point 4).
+
+A link open in a second tab takes control from the first (:mod:`app.live.control`),
+and a page that reconnects may for a while have its old, dead connection still
+counted until the server notices it has gone; beyond those, nothing needs more
+connections. A client that opens hundreds with one token would each cost a handshake
+with database work and a place in the seats, so past the cap a connection is
+accepted only to be closed at once with :data:`LINK_BUSY` and a reason the page can
+show. Connections count from the first moment of the handshake (still opening) until
+they close.
+
+:func:`capped_per_link` wraps the socket's handler; :class:`LinkSockets` (kept on
+``app.state.link_sockets``) counts.
+"""
+
+from __future__ import annotations
+
+import functools
+from collections import Counter
+from collections.abc import Awaitable, Callable
+
+from fastapi import WebSocket
+
+#: close code of a connection refused because its link has too many already (as HTTP 429)
+LINK_BUSY = 4429
+
+
+class LinkSockets:
+    """How many connections each link (its token) has opening or open, up to ``cap``.
+
+    Only touched from the event loop (the handlers are async), so it needs no lock.
+    """
+
+    def __init__(self, cap: int) -> None:
+        self.cap = cap
+        self._open: Counter[str] = Counter()
+
+    def take(self, link: str) -> bool:
+        """Count one more connection of ``link``; False (nothing counted) at the cap."""
+        if self._open[link] >= self.cap:
+            return False
+        self._open[link] += 1
+        return True
+
+    def release(self, link: str) -> None:
+        self._open[link] -= 1
+        if self._open[link] <= 0:
+            del self._open[link]
+
+    def count(self, link: str) -> int:
+        return self._open.get(link, 0)
+
+
+def busy_reason(cap: int) -> str:
+    """The close reason (a close frame carries at most 123 bytes)."""
+    return f"this study link is open in {cap} tabs or windows already; close one to connect here"
+
+
+def capped_per_link(handler: Callable[[WebSocket, str], Awaitable[None]]
+                    ) -> Callable[[WebSocket, str], Awaitable[None]]:
+    """Wrap a ``handler(websocket, token)`` route: it runs only while the link has fewer
+    than the cap of connections; the others are closed with :data:`LINK_BUSY`."""
+
+    @functools.wraps(handler)  # FastAPI reads the parameters through __wrapped__
+    async def capped(websocket: WebSocket, token: str) -> None:
+        sockets: LinkSockets = websocket.app.state.link_sockets
+        if not sockets.take(token):
+            # accepted only to be closed: a refused handshake could not carry the reason
+            await websocket.accept()
+            await websocket.close(code=LINK_BUSY, reason=busy_reason(sockets.cap))
+            return
+        try:
+            await handler(websocket, token)
+        finally:
+            sockets.release(token)
+
+    return capped
