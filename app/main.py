@@ -15,6 +15,7 @@ from contextlib import asynccontextmanager
 from fastapi import FastAPI
 
 from app import __version__
+from app.api.cross_origin import CrossOriginGuard
 from app.api.errors import install_error_handlers
 from app.api.main import api_router
 from app.api.routes.viser_relay import viser_relay_router
@@ -86,6 +87,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                   description="Run user studies of data-driven teleoperation: the protocol, live "
                               "sessions in simulation, and everything they record.")
     install_error_handlers(app)
+    app.add_middleware(CrossOriginGuard, allowed_origins=settings.allowed_origins)  # CSRF
     app.state.link_sockets = LinkSockets(settings.max_sockets_per_link)
     app.include_router(api_router())
     app.include_router(viser_relay_router(lambda key: app.state.ctx.live.port_of_key(key),
