@@ -11,6 +11,7 @@ from app.services.conditions import StudyConditions
 from app.services.demos import DemoSession, DemoStore
 from app.services.flow import Flow
 from app.services.jobs import TrainingJobs
+from app.services.login_throttle import LoginThrottle
 
 if TYPE_CHECKING:
     from app.services.live import LiveHub
@@ -26,4 +27,5 @@ class ServerContext:
     study_id: int  # the study new participants join by default
     demo_store: DemoStore
     jobs: TrainingJobs = field(default_factory=TrainingJobs)
+    login_throttle: LoginThrottle = field(default_factory=LoginThrottle)  # failed logins, in memory
     demos: DemoSession | None = None  # the experimenter's recording session, opened on demand

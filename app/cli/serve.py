@@ -34,6 +34,10 @@ def run(args: argparse.Namespace) -> int:
         return 2
     print(f"teleop-study: serving on http://{settings.host}:{settings.port}/ "
           f"(API docs at /docs)", file=sys.stderr, flush=True)
+    # X-Forwarded-For/-Proto only from the proxies named in the settings: uvicorn's default
+    # believes them from loopback, which let any local client pick its address
+    trusted = list(settings.trusted_proxies)
     uvicorn.run(create_app(settings), host=settings.host, port=settings.port, log_level="warning",
-                ws_per_message_deflate=False, ws_max_size=65536, timeout_graceful_shutdown=5)
+                ws_per_message_deflate=False, ws_max_size=65536, timeout_graceful_shutdown=5,
+                proxy_headers=bool(trusted), forwarded_allow_ips=trusted or None)
     return 0
