@@ -60,13 +60,14 @@ def excerpt(value: Any, limit: int = MAX_ECHO_CHARS) -> Any:
 
 def trimmed_validation_errors(errors: list[dict]) -> list[dict]:
     """The first :data:`MAX_LISTED_ERRORS` errors, each quoting at most an excerpt of its
-    ``input`` and ``ctx``."""
+    ``input`` and of each value of its ``ctx`` (which stays an object, as the schema says)."""
     out = []
     for error in errors[:MAX_LISTED_ERRORS]:
         error = dict(error)
-        for key in ("input", "ctx"):
-            if key in error:
-                error[key] = excerpt(error[key])
+        if "input" in error:
+            error["input"] = excerpt(error["input"])
+        if isinstance(error.get("ctx"), dict):
+            error["ctx"] = {key: excerpt(value) for key, value in error["ctx"].items()}
         out.append(error)
     if len(errors) > MAX_LISTED_ERRORS:
         out.append({"type": "too_many_errors", "loc": [], "input": None,

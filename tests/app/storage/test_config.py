@@ -86,3 +86,25 @@ def test_host_port_and_data_dir_are_read(monkeypatch, tmp_path):
     monkeypatch.setenv("TELEOP_STUDY_DATA_DIR", str(tmp_path))
     settings = Settings(admin_password=GOOD)
     assert (settings.host, settings.port, settings.data_dir) == ("0.0.0.0", 9100, tmp_path)
+
+
+def test_the_limits_of_hostile_input_have_defaults():
+    settings = load_settings()
+    assert settings.max_body_bytes == 2 * 1024 * 1024 and settings.max_sockets_per_link == 4
+    assert settings.allowed_origins == () and settings.trusted_proxies == ()
+
+
+def test_origins_and_proxies_are_comma_lists_checked_at_start(monkeypatch):
+    monkeypatch.setenv("TELEOP_STUDY_ALLOWED_ORIGINS", "HTTPS://Study.Example.org/, http://10.0.0.5:8000,"
+                                                       " https://lab.example.org:443")
+    monkeypatch.setenv("TELEOP_STUDY_TRUSTED_PROXIES", "10.0.0.5, 172.16.0.0/12")
+    settings = load_settings()
+    assert settings.allowed_origins == ("https://study.example.org", "http://10.0.0.5:8000",
+                                        "https://lab.example.org")
+    assert settings.trusted_proxies == ("10.0.0.5", "172.16.0.0/12")
+    monkeypatch.setenv("TELEOP_STUDY_ALLOWED_ORIGINS", "study.example.org/admin")
+    monkeypatch.setenv("TELEOP_STUDY_TRUSTED_PROXIES", "proxy.lab")
+    with pytest.raises(ConfigError) as caught:
+        load_settings()
+    assert "TELEOP_STUDY_ALLOWED_ORIGINS: 'study.example.org/admin' is not an origin" in str(caught.value)
+    assert "TELEOP_STUDY_TRUSTED_PROXIES: 'proxy.lab' is not an IP address or network" in str(caught.value)
