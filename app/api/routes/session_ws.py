@@ -9,12 +9,14 @@ robot stops (the channel releases the stick).
 One link open in two tabs: the newest connection controls the robot
 (:mod:`app.live.control`); the other gets ``{"type": "control", "active": false,
 "message": ...}`` and its input is ignored until the newer one closes (then
-``"active": true``). Nothing is closed, so a page that reconnects on its own
-does not take control back and forth.
+``"active": true``). The other tab's socket stays open, so a page that reconnects on
+its own does not take control back and forth; past a few sockets per link
+(``TELEOP_STUDY_MAX_SOCKETS_PER_LINK``) a new one is closed with 4429.
 
-When the live session ends under an open socket, the server closes it: 4409 "this
-session is over" once the participant has finished or withdrawn (the page stays on its
-last screen), else 1012 (the session is being restarted: the page reconnects).
+When the live session ends under an open socket (abandoned, closed by the experimenter,
+its worker died), the server closes it: 4409 "this session is over" once the participant
+has finished or withdrawn (the page stays on its last screen), else 1012 (the page
+reconnects to a new session).
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ from sqlalchemy.exc import DBAPIError
 
 from app import storage
 from app.api.live_socket import close_quietly, serve_live_socket
+from app.api.socket_cap import capped_per_link
 from app.live.control import control_message
 
 log = logging.getLogger(__name__)
@@ -56,6 +59,7 @@ def participant_of(ctx, token: str) -> tuple[int, bool]:
 
 
 @router.websocket("/ws/session/{token}")
+@capped_per_link  # a few connections per link at once; the rest are closed with 4429
 async def session_socket(websocket: WebSocket, token: str) -> None:
     ctx = websocket.app.state.ctx
     try:  # a database that is slow or locked holds up this handshake only, never the event loop
