@@ -1,5 +1,5 @@
 """Refuse writes to the experimenter's API that a page of another origin makes the
-browser send (cross-site request forgery; issue 15, point 5).
+browser send (cross-site request forgery).
 
 The login cookie is ``SameSite=Strict``, but a page on another port of the same host
 is the *same site*: its form would be sent with the cookie. So every state-changing

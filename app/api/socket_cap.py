@@ -1,4 +1,4 @@
-"""At most a few WebSockets per participant link at once (issue 15, point 4).
+"""At most a few WebSockets per participant link at once.
 
 A link open in a second tab takes control from the first (:mod:`app.live.control`),
 and a page that reconnects may for a while have its old, dead connection still

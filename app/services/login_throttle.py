@@ -1,5 +1,4 @@
-"""Failed logins slow down the next ones, without letting anyone lock the experimenter out
-(issue 15, point 6).
+"""Failed logins slow down the next ones, without letting anyone lock the experimenter out.
 
 Two counts of recent failures, kept in memory (a restart forgets them; an attacker cannot
 restart the server):
