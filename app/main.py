@@ -9,12 +9,13 @@ session and writes what is buffered.
 from __future__ import annotations
 
 import sys
-import time
 from contextlib import asynccontextmanager
 from functools import partial
 
 from fastapi import FastAPI
 from fastapi_offline import FastAPIOffline
+from sqlalchemy.exc import OperationalError
+from tenacity import RetryCallState, Retrying, retry_if_exception, stop_after_delay, wait_fixed
 
 from app import __version__
 from app.api.cross_origin import CrossOriginGuard
@@ -40,17 +41,16 @@ HEALTH_DB_MAX_AGE_S = 1.0  # the health route's database check is shared by call
 
 def migrate_when_reachable(url: str, wait_s: float) -> None:
     """Apply the migrations, waiting up to ``wait_s`` for the database to answer (a
-    container may start before its database does)."""
-    deadline = time.monotonic() + wait_s
-    while True:
-        try:
-            upgrade(url)
-            return
-        except MigrationError as exc:
-            if time.monotonic() >= deadline or "connect" not in str(exc).lower():
-                raise
-            print(f"teleop-study: waiting for the database ({exc})", file=sys.stderr, flush=True)
-            time.sleep(1.0)
+    container may start before its database does). Only a database that cannot be
+    reached is waited for; a migration that fails is an error at once."""
+    def unreachable(exc: BaseException) -> bool:
+        return isinstance(exc, MigrationError) and isinstance(exc.__cause__, OperationalError)
+
+    def waiting(state: RetryCallState) -> None:
+        print(f"teleop-study: waiting for the database ({state.outcome.exception()})", file=sys.stderr, flush=True)
+
+    Retrying(retry=retry_if_exception(unreachable), stop=stop_after_delay(wait_s), wait=wait_fixed(1.0),
+             before_sleep=waiting, reraise=True)(upgrade, url)
 
 
 def build_context(settings: Settings) -> ServerContext:

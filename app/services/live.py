@@ -21,6 +21,7 @@ from datetime import datetime, timezone
 from typing import Any
 
 from sqlalchemy.orm import Session
+from tenacity import RetryCallState, Retrying, retry_if_not_exception_type, stop_after_delay, wait_fixed
 
 from app import storage
 from app.db import Database
@@ -142,29 +143,26 @@ class LiveHub:
 
     def _store_trial_end(self, participant_id: int, summary: TrialSummary) -> None:
         """Record a trial's end once its samples are written; while the database is away,
-        retried for up to TRIAL_END_RETRY_S (then the trial stays running in the database
-        until the restart rule marks it interrupted)."""
-        deadline = time.monotonic() + TRIAL_END_RETRY_S
+        retried every second for up to TRIAL_END_RETRY_S (then the trial stays running in
+        the database until the restart rule marks it interrupted). A refusal of the storage
+        layer (a StorageError) is final: trying again would not change it."""
+        def store() -> None:
+            self.samples.flush(timeout_s=5.0)
+            with self.db.session() as s:
+                p = storage.get_participant(s, participant_id=participant_id)
+                self.flow.end_trial(s, p, summary.trial_id, completed=summary.reason == "completed",
+                                    resets=summary.resets, gripper_toggles=summary.gripper_toggles,
+                                    subtasks=summary.subtasks, active_s=summary.elapsed_s,
+                                    paused_s=summary.paused_s, waited_s=summary.waited_s)
+
+        def waiting(state: RetryCallState) -> None:
+            log.warning("cannot store the end of trial %s yet: %s", summary.trial_id,
+                        str(state.outcome.exception()).splitlines()[0][:200])
+
         try:
-            while True:
-                try:
-                    self.samples.flush(timeout_s=5.0)
-                    with self.db.session() as s:
-                        p = storage.get_participant(s, participant_id=participant_id)
-                        self.flow.end_trial(s, p, summary.trial_id, completed=summary.reason == "completed",
-                                            resets=summary.resets, gripper_toggles=summary.gripper_toggles,
-                                            subtasks=summary.subtasks, active_s=summary.elapsed_s,
-                                            paused_s=summary.paused_s, waited_s=summary.waited_s)
-                    return
-                except storage.StorageError:
-                    raise
-                except Exception as exc:  # noqa: BLE001 - the database is away: try again
-                    if time.monotonic() > deadline:
-                        raise
-                    log.warning("cannot store the end of trial %s yet: %s", summary.trial_id,
-                                str(exc).splitlines()[0][:200])
-                    time.sleep(1.0)
-        except Exception:  # logged; the trial stays running in the database until the restart rule
+            Retrying(retry=retry_if_not_exception_type(storage.StorageError), stop=stop_after_delay(TRIAL_END_RETRY_S),
+                     wait=wait_fixed(1.0), before_sleep=waiting, reraise=True)(store)
+        except Exception:  # noqa: BLE001 - logged; the trial stays running in the database until the restart rule
             log.exception("could not store the end of trial %s", summary.trial_id)
         finally:
             if self._trial.get(participant_id) == summary.trial_id:
