@@ -222,11 +222,12 @@ class Flow:
                                            status=storage.ParticipantStatus.completed)
             return out
 
-    def withdraw(self, db: Session, participant: Participant, reason: str | None = None) -> Where:
+    def withdraw(self, db: Session, participant: Participant, reason: str | None = None,
+                 by: str | None = None) -> Where:
         with self.lock(participant.id), storage.transaction(db):
             where = self.where(db, participant)
             if where.state.status != "withdrawn":
                 where = self.record(db, participant, where, "withdraw", None)
             if participant.status is not storage.ParticipantStatus.withdrawn:
-                storage.withdraw(db, participant_id=participant.id, reason=reason)
+                storage.withdraw(db, participant_id=participant.id, reason=reason, by=by)
             return where

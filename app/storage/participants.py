@@ -180,11 +180,12 @@ def set_participant_status(session: Session, *, participant_id: int,
 
 
 def withdraw(session: Session, *, participant_id: int, at: datetime | None = None,
-             reason: str | None = None) -> Participant:
+             reason: str | None = None, by: str | None = None) -> Participant:
     """Withdraw the participant: no new trials or answers; a running trial becomes ``aborted``.
 
-    Their data stay (deleting them is a separate decision). Raises
-    :class:`ParticipantWithdrawnError` when already withdrawn.
+    Their data stay (deleting them is a separate decision). reason: why (the export's
+    ``withdrawal_reason``); by: the experimenter who did it (kept in the event, left out
+    of the export). Raises :class:`ParticipantWithdrawnError` when already withdrawn.
     """
     participant = get_participant(session, participant_id=participant_id)
     if participant.status is ParticipantStatus.withdrawn:
@@ -202,7 +203,8 @@ def withdraw(session: Session, *, participant_id: int, at: datetime | None = Non
         participant.withdrawn_at = at
         stage_event(session, participant_id=participant_id, event=NewEvent(
             kind="withdrawn", time=at,
-            payload={"reason": reason, "aborted_trial_ids": [t.id for t in running]}))
+            payload={"reason": reason, "aborted_trial_ids": [t.id for t in running],
+                     **({"by": by} if by else {})}))
     return participant
 
 

@@ -126,7 +126,7 @@ def withdraw(participant_id: RowId, body: WithdrawIn, ctx: CtxDep, db: SessionDe
     """Withdraw a participant: a running trial stops and is kept as aborted; their data stay."""
     p = storage.get_participant(db, participant_id=participant_id)
     ctx.live.stop(p.id)
-    ctx.flow.withdraw(db, p, reason=body.reason or f"withdrawn by {admin.username}")
+    ctx.flow.withdraw(db, p, reason=body.reason or "withdrawn by the experimenter", by=admin.username)
     db.refresh(p)
     return participant_out(ctx, db, p)
 
