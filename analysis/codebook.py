@@ -40,6 +40,10 @@ _POS = _c("position", "integer", "", "place of the condition in the participant'
 _TRIAL = _c("trial_index", "integer", "", "trial number within the condition (1-based, protocol "
                                           "order: training trials first)")
 _ATTEMPT = _c("attempt", "integer", "", "attempt at this trial (2 = repeated after an interruption)")
+#: the last column of every file but participants.csv (there, ``status`` says it)
+_WITHDRAWN = _c("withdrawn", "boolean", "", "the participant withdrew from the study (rows of "
+                                           "withdrawn participants are exported only with "
+                                           "--include-withdrawn)")
 
 PARTICIPANTS: tuple[Column, ...] = (
     _PID,
@@ -51,6 +55,9 @@ PARTICIPANTS: tuple[Column, ...] = (
     _c("assignment_method", "string", "", "how the order was drawn: latin_square or random"),
     _c("latin_square_row", "integer", "", "row of the Latin square (latin_square only)"),
     _c("assignment_seed", "integer", "", "seed of the random order (random only)"),
+    _c("withdrawal_reason", "string", "", "why the participant withdrew, as the experimenter or "
+                                          "the participant's page gave it (free text; empty: "
+                                          "not withdrawn or no reason given)"),
 )
 
 TRIALS: tuple[Column, ...] = (
@@ -82,6 +89,13 @@ TRIALS: tuple[Column, ...] = (
                                   "reloading, no view or controller); empty: not measured"),
     _c("waited_s", "number", "s", "time the trial waited for the participant's page (the 3-D view "
                                   "shown and a controller working) before its clock started"),
+    _c("ended_at", "datetime", "UTC", "when the trial ended (empty: still running); for an "
+                                      "interrupted trial, when the restarted server found it "
+                                      "stopped, later than it really stopped"),
+    _c("mode_switches", "integer", "count", "times the participant switched the controlled axes "
+                                            "with the mode button (mode-switching conditions; 0 "
+                                            "under an action map): the trial's mode events"),
+    _WITHDRAWN,
 )
 
 QUESTIONNAIRE: tuple[Column, ...] = (
@@ -92,6 +106,7 @@ QUESTIONNAIRE: tuple[Column, ...] = (
     _c("value", "number", "points", "the rating: nasa_tlx 0-100 (high = more workload; for "
                                     "performance, high = failure), likert 1-7 (7 = strongly "
                                     "agree)"),
+    _WITHDRAWN,
 )
 
 EVENTS: tuple[Column, ...] = (
@@ -110,6 +125,7 @@ EVENTS: tuple[Column, ...] = (
     _c("attempt", "integer", "", "attempt of the event's trial"),
     _c("payload", "json", "", "details of the event; names of experimenters and network "
                               "addresses are removed"),
+    _WITHDRAWN,
 )
 
 #: the value columns of a sample, in the order the database stores them
@@ -117,7 +133,11 @@ SAMPLE_VALUES: tuple[Column, ...] = (
     _c("t", "number", "s", "time since the trial started"),
     _c("stick_x", "number", "1", "stick x axis, -1 to 1"),
     _c("stick_y", "number", "1", "stick y axis, -1 to 1"),
-    _c("buttons", "integer", "bit mask", "buttons pressed"),
+    _c("buttons", "integer", "bit mask", "button presses applied in this step: bit0 (1) gripper "
+                                         "(opened or closed), bit1 (2) reset (the arm starts back "
+                                         "to its start pose), bit2 (4) mode (under an action map a "
+                                         "mode press switches nothing); several presses of one "
+                                         "button in a step set its bit once; no other bit is used"),
     *(_c(f"q{i}", "number", "rad", f"position of joint {i}") for i in range(1, 8)),
     *(_c(f"qd_cmd{i}", "number", "rad/s", f"commanded velocity of joint {i}") for i in range(1, 8)),
     *(_c(f"ee_{a}", "number", "m", f"end-effector position {a}, world frame") for a in "xyz"),
@@ -126,7 +146,12 @@ SAMPLE_VALUES: tuple[Column, ...] = (
     *(_c(f"cup_{a}", "number", "m", f"cup position {a}, world frame") for a in "xyz"),
     *(_c(f"cup_q{a}", "number", "1", f"cup orientation, unit quaternion component {a}")
       for a in "wxyz"),
-    _c("flags", "integer", "bit mask", "flags of the control loop (input stale, page hidden, ...)"),
+    _c("flags", "integer", "bit mask", "state of the control loop after this step: bit0 (1) the "
+                                       "arm is moving back to its start pose after a reset (the "
+                                       "stick is ignored meanwhile), bit1 (2) the gripper is "
+                                       "commanded closed, bit2 (4) the input was stale (no input "
+                                       "from the page for over 0.25 s, or the page hidden: the stick "
+                                       "counted as centred); no other bit is used"),
 )
 SAMPLE_VALUE_NAMES: tuple[str, ...] = tuple(c.name for c in SAMPLE_VALUES)
 
@@ -134,13 +159,15 @@ SAMPLE_KEYS: tuple[Column, ...] = (
     _PID, _COND, _POS, _TRIAL, _ATTEMPT,
     _c("seq", "integer", "", "number of the sample within its trial (0, 1, 2, ... at 60 Hz)"),
 )
+#: the columns of ``samples.csv`` after its value columns
+SAMPLE_TAIL: tuple[Column, ...] = (_WITHDRAWN,)
 
 
 def sample_columns(value_names: Sequence[str] = SAMPLE_VALUE_NAMES) -> tuple[Column, ...]:
     """The columns of ``samples.csv`` for these value columns (undocumented ones say so)."""
     known = {c.name: c for c in SAMPLE_VALUES}
     values = tuple(known.get(n, _c(n, "number", "", "(not documented)")) for n in value_names)
-    return SAMPLE_KEYS + values
+    return SAMPLE_KEYS + values + SAMPLE_TAIL
 
 
 #: the tidy files and their columns (samples.csv: :func:`sample_columns`)

@@ -36,7 +36,7 @@ TRIALS = table(
     "trials", column("id", Integer), column("condition_run_id", Integer),
     column("step_id", String), column("trial_index", Integer), column("kind", String),
     column("attempt", Integer), column("started_at", DateTime(timezone=True)),
-    column("duration_s", Float), column("paused_s", Float), column("waited_s", Float),
+    column("ended_at", DateTime(timezone=True)), column("duration_s", Float), column("paused_s", Float), column("waited_s", Float),
     column("status", String), column("resets", Integer),
     column("gripper_toggles", Integer), column("grab_s", Float), column("pour_s", Float),
     column("dispose_s", Float), column("outcome", String), column("override_outcome", String),
@@ -45,6 +45,8 @@ EVENTS = table(
     "events", column("id", Integer), column("participant_id", Integer),
     column("trial_id", Integer), column("time", DateTime(timezone=True)), column("kind", String),
     column("payload", JSON))
+#: experimenter accounts: read only to take their names out of free text
+ADMIN_USERS = table("admin_users", column("username", String))
 QUESTIONNAIRES = table(
     "questionnaire_responses", column("id", Integer), column("participant_id", Integer),
     column("condition_id", String), column("instrument", String), column("answers", JSON))

@@ -3,7 +3,7 @@
 Shared by the export (which writes them) and by ``analyze --db`` (which parses
 them exactly as it parses the CSV files), so the two give the same numbers.
 Participants who withdrew contribute their ``participants`` row only, unless
-``include_withdrawn``.
+``include_withdrawn``; then every row of theirs is kept and has ``withdrawn`` set.
 """
 
 from __future__ import annotations
@@ -13,10 +13,11 @@ from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from sqlalchemy import Connection, func, select
+from sqlalchemy import Connection, func, inspect, select
 
 from analysis.db import (
-    ASSIGNMENTS, CONDITION_RUNS, EVENTS, PARTICIPANTS, QUESTIONNAIRES, TRIALS, StudyDatabase,
+    ADMIN_USERS, ASSIGNMENTS, CONDITION_RUNS, EVENTS, PARTICIPANTS, QUESTIONNAIRES, TRIALS,
+    StudyDatabase,
 )
 from study_protocol import INSTRUMENTS
 
@@ -25,6 +26,12 @@ IDENTIFYING_KEYS = frozenset({
     "by", "token", "token_hash", "client", "ip", "remote_addr", "address", "user_agent",
     "username", "user", "admin", "email",
 })
+
+#: the event the server logs for each applied mode switch (``app.live.runtime``)
+MODE_EVENT = "mode"
+#: the reason the server wrote when an experimenter withdrew a participant without giving one
+#: (before the name went to the payload's ``by``); the name is taken out of it
+_UNNAMED_REASON = "withdrawn by {}"
 
 Row = dict[str, Any]
 #: (participant code, condition, position, trial_index, attempt) of a trial
@@ -53,18 +60,56 @@ def participant_rows(connection: Connection, scope: StudyScope) -> Iterator[Row]
                  ASSIGNMENTS, ASSIGNMENTS.c.participant_id == PARTICIPANTS.c.id))
              .where(PARTICIPANTS.c.study_id == scope.database.study_id)
              .order_by(PARTICIPANTS.c.enrolment_index))
+    reasons = withdrawal_reasons(connection, scope)
     for r in connection.execute(query).mappings():
         order = _json(r["condition_order"]) or []
         yield {"participant_id": r["code"], "enrolment_index": r["enrolment_index"],
                "status": r["status"], "withdrawn_at": r["withdrawn_at"],
                "condition_order": " ".join(str(c) for c in order),
                "assignment_method": r["method"], "latin_square_row": r["latin_square_row"],
-               "assignment_seed": r["seed"]}
+               "assignment_seed": r["seed"], "withdrawal_reason": reasons.get(r["id"])}
+
+
+def withdrawal_reasons(connection: Connection, scope: StudyScope) -> dict[int, str]:
+    """participant id -> the ``reason`` of their ``withdrawn`` event (the last one), with an
+    experimenter's name taken out (:func:`unnamed`)."""
+    names = experimenter_names(connection)
+    query = (select(EVENTS.c.participant_id, EVENTS.c.payload)
+             .select_from(EVENTS.join(PARTICIPANTS, PARTICIPANTS.c.id == EVENTS.c.participant_id))
+             .where((PARTICIPANTS.c.study_id == scope.database.study_id)
+                    & (EVENTS.c.kind == "withdrawn"))
+             .order_by(EVENTS.c.time, EVENTS.c.id))
+    reasons: dict[int, str] = {}
+    for participant_id, payload in connection.execute(query):
+        payload = _json(payload)
+        reason = payload.get("reason") if isinstance(payload, Mapping) else None
+        if isinstance(reason, str) and reason.strip():
+            reasons[participant_id] = unnamed(reason, names)
+    return reasons
+
+
+def experimenter_names(connection: Connection) -> frozenset[str]:
+    """The user names of the dashboard's accounts (none in a database without the table)."""
+    if not inspect(connection).has_table("admin_users"):
+        return frozenset()
+    return frozenset(n for n in connection.scalars(select(ADMIN_USERS.c.username)) if n)
+
+
+def unnamed(reason: str, names: frozenset[str]) -> str:
+    """``reason`` with an experimenter's name replaced, where the server wrote one itself."""
+    for name in names:
+        if reason == _UNNAMED_REASON.format(name):
+            return _UNNAMED_REASON.format("the experimenter")
+    return reason
+
+
+def _withdrawn(status: Any) -> bool:
+    return status == "withdrawn"
 
 
 def _trial_query(scope: StudyScope):
     return (select(TRIALS, CONDITION_RUNS.c.condition_id, CONDITION_RUNS.c.position,
-                   PARTICIPANTS.c.code)
+                   PARTICIPANTS.c.code, PARTICIPANTS.c.status.label("participant_status"))
             .select_from(TRIALS.join(CONDITION_RUNS, CONDITION_RUNS.c.id == TRIALS.c.condition_run_id)
                          .join(PARTICIPANTS, PARTICIPANTS.c.id == CONDITION_RUNS.c.participant_id))
             .where(scope.participant_filter())
@@ -74,6 +119,7 @@ def _trial_query(scope: StudyScope):
 
 def trial_rows(connection: Connection, scope: StudyScope) -> Iterator[Row]:
     """Every trial, whatever its status (the ``status`` column says which were completed)."""
+    switches = mode_switches(connection, scope)
     for r in connection.execute(_trial_query(scope)).mappings():
         final = r["override_outcome"] if r["override_outcome"] is not None else r["outcome"]
         yield {"participant_id": r["code"], "condition": r["condition_id"],
@@ -87,7 +133,25 @@ def trial_rows(connection: Connection, scope: StudyScope) -> Iterator[Row]:
                "pour_s": r["pour_s"], "dispose_s": r["dispose_s"],
                "outcome_automatic": r["outcome"],
                "outcome_overridden": r["override_outcome"] is not None,
-               "override_note": r["override_note"], "started_at": r["started_at"]}
+               "override_note": r["override_note"], "started_at": r["started_at"],
+               "ended_at": r["ended_at"], "mode_switches": switches.get(r["id"], 0),
+               "withdrawn": _withdrawn(r["participant_status"])}
+
+
+def mode_switches(connection: Connection, scope: StudyScope) -> dict[int, int]:
+    """trial id -> how many ``mode`` events it logged (trials without any are absent).
+
+    The events are exact: the loop logs one per switch it applied. The samples' buttons
+    bit2 is not: several presses in one step set it once, and under an action map a
+    press sets it but switches nothing.
+    """
+    query = (select(EVENTS.c.trial_id, func.count())
+             .select_from(EVENTS.join(TRIALS, TRIALS.c.id == EVENTS.c.trial_id)
+                          .join(CONDITION_RUNS, CONDITION_RUNS.c.id == TRIALS.c.condition_run_id)
+                          .join(PARTICIPANTS, PARTICIPANTS.c.id == CONDITION_RUNS.c.participant_id))
+             .where(scope.participant_filter() & (EVENTS.c.kind == MODE_EVENT))
+             .group_by(EVENTS.c.trial_id))
+    return {trial_id: int(n) for trial_id, n in connection.execute(query)}
 
 
 def trial_keys(connection: Connection, scope: StudyScope) -> dict[int, TrialKey]:
@@ -98,7 +162,8 @@ def trial_keys(connection: Connection, scope: StudyScope) -> dict[int, TrialKey]
 
 def questionnaire_rows(connection: Connection, scope: StudyScope) -> Iterator[Row]:
     """One row per item answered, in the instrument's item order."""
-    query = (select(QUESTIONNAIRES, CONDITION_RUNS.c.position, PARTICIPANTS.c.code)
+    query = (select(QUESTIONNAIRES, CONDITION_RUNS.c.position, PARTICIPANTS.c.code,
+                    PARTICIPANTS.c.status.label("participant_status"))
              .select_from(QUESTIONNAIRES.join(
                  CONDITION_RUNS, (CONDITION_RUNS.c.participant_id == QUESTIONNAIRES.c.participant_id)
                  & (CONDITION_RUNS.c.condition_id == QUESTIONNAIRES.c.condition_id))
@@ -113,7 +178,7 @@ def questionnaire_rows(connection: Connection, scope: StudyScope) -> Iterator[Ro
         for item in _item_order(r["instrument"], answers):
             yield {"participant_id": r["code"], "condition": r["condition_id"],
                    "position": r["position"], "instrument": r["instrument"], "item": item,
-                   "value": answers[item]}
+                   "value": answers[item], "withdrawn": _withdrawn(r["participant_status"])}
 
 
 def _item_order(instrument: str, answers: Mapping[str, Any]) -> list[str]:
@@ -124,16 +189,22 @@ def _item_order(instrument: str, answers: Mapping[str, Any]) -> list[str]:
 def event_rows(connection: Connection, scope: StudyScope) -> Iterator[Row]:
     """The participants' event logs in time order, identifying payload keys removed."""
     keys = trial_keys(connection, scope)
-    query = (select(EVENTS, PARTICIPANTS.c.code)
+    names = experimenter_names(connection)
+    query = (select(EVENTS, PARTICIPANTS.c.code, PARTICIPANTS.c.status.label("participant_status"))
              .select_from(EVENTS.join(PARTICIPANTS, PARTICIPANTS.c.id == EVENTS.c.participant_id))
              .where(scope.participant_filter())
              .order_by(PARTICIPANTS.c.enrolment_index, EVENTS.c.time, EVENTS.c.id))
     for r in connection.execute(query).mappings():
         key = keys.get(r["trial_id"]) if r["trial_id"] is not None else None
+        payload = scrub(_json(r["payload"]) or {})
+        if r["kind"] == "withdrawn" and isinstance(payload, dict) \
+                and isinstance(payload.get("reason"), str):
+            payload["reason"] = unnamed(payload["reason"], names)
         yield {"participant_id": r["code"], "time": r["time"], "kind": r["kind"],
                "condition": key[1] if key else None, "position": key[2] if key else None,
                "trial_index": key[3] if key else None, "attempt": key[4] if key else None,
-               "payload": json.dumps(scrub(_json(r["payload"]) or {}), sort_keys=True)}
+               "payload": json.dumps(payload, sort_keys=True),
+               "withdrawn": _withdrawn(r["participant_status"])}
 
 
 def scrub(value: Any) -> Any:
@@ -172,6 +243,7 @@ def sample_rows(connection: Connection, scope: StudyScope, *, columns: list[str]
     multiple of it (downsampling in the database).
     """
     keys = trial_keys(connection, scope)
+    withdrawn = withdrawn_codes(connection, scope)
     samples = scope.database.samples_table()
     wanted = columns if columns is not None else sample_value_names(scope)
     query = (select(samples.c.trial_id, samples.c.seq, *(samples.c[n] for n in wanted))
@@ -186,10 +258,18 @@ def sample_rows(connection: Connection, scope: StudyScope, *, columns: list[str]
     for r in result.mappings():
         code, condition, position, trial_index, attempt = keys[r["trial_id"]]
         row: Row = {"participant_id": code, "condition": condition, "position": position,
-                    "trial_index": trial_index, "attempt": attempt, "seq": r["seq"]}
+                    "trial_index": trial_index, "attempt": attempt, "seq": r["seq"],
+                    "withdrawn": code in withdrawn}
         for n in wanted:
             row[n] = r[n]
         yield row
+
+
+def withdrawn_codes(connection: Connection, scope: StudyScope) -> frozenset[str]:
+    """The codes of the study's participants who withdrew (whether their rows are kept or not)."""
+    query = select(PARTICIPANTS.c.code).where(
+        (PARTICIPANTS.c.study_id == scope.database.study_id) & (PARTICIPANTS.c.status == "withdrawn"))
+    return frozenset(connection.scalars(query))
 
 
 def _json(value: Any) -> Any:

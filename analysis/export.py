@@ -6,7 +6,8 @@ identifiers (no tokens, no experimenter names, no addresses). Every trial is
 exported with its ``status``; the analysis counts completed ones. The samples
 stream from the database to the file in batches, so the export's memory does
 not grow with the study. Participants who withdrew keep their row in
-``participants.csv`` but their data are left out unless ``include_withdrawn``.
+``participants.csv`` (with the reason) but their data are left out unless
+``include_withdrawn``; then their rows are there with ``withdrawn`` = 1.
 """
 
 from __future__ import annotations

@@ -54,7 +54,7 @@ UNIQUE: dict[str, tuple[str, ...]] = {
     "questionnaire": ("participant_id", "condition", "instrument", "item"),
 }
 _NON_NEGATIVE = {"position", "trial_index", "resets", "attempt", "duration_s", "paused_s", "waited_s",
-                 "gripper_toggles",
+                 "gripper_toggles", "mode_switches",
                  "grab_s", "pour_s", "dispose_s", "seq", "enrolment_index"}
 
 Locate = Callable[[int], str]  # row index (0-based) -> "trials.csv line 7"

@@ -20,7 +20,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--study", metavar="NAME", help="study name (needed when the database holds "
                                                     "several)")
     p.add_argument("--include-withdrawn", action="store_true",
-                   help="also export the data of participants who withdrew")
+                   help="also export the data of participants who withdrew (their rows are "
+                        "marked: withdrawn = 1)")
     p.add_argument("--zip", metavar="PATH", help="also write the files as one zip archive")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_json_option(p)

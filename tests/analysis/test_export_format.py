@@ -74,7 +74,16 @@ def test_the_contract_columns_come_first():
         "participant_id", "condition", "position", "trial_index", "trial_kind", "duration_s",
         "resets", "grab", "pour", "dispose", "outcome"]
     assert names(TABLES["questionnaire"]) == [
-        "participant_id", "condition", "position", "instrument", "item", "value"]
+        "participant_id", "condition", "position", "instrument", "item", "value", "withdrawn"]
+
+
+def test_new_columns_come_at_the_end():
+    """The contract extends, never renames: the columns added since are the last ones."""
+    assert names(TABLES["participants"])[-1] == "withdrawal_reason"
+    assert names(TABLES["trials"])[-5:] == ["paused_s", "waited_s", "ended_at", "mode_switches",
+                                            "withdrawn"]
+    for name in ("questionnaire", "events", "samples"):
+        assert names(TABLES[name])[-1] == "withdrawn", name
 
 
 def test_the_synthetic_folder_has_every_file(effect_folder):

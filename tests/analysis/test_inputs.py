@@ -6,6 +6,7 @@ import shutil
 
 import pytest
 
+from analysis.codebook import TABLES
 from analysis.errors import AnalysisError, InputError, NoDataError
 from analysis.figures_study import trial_paths
 from analysis.study import analyse
@@ -80,7 +81,8 @@ def test_a_missing_column_is_named(effect_folder, tmp_path):
      r"questionnaire.csv line 3 repeats participant_id P001, condition ms, instrument nasa_tlx, "
      r"item mental \(first at questionnaire.csv line 2\)"),
     ("trials.csv", "P001,ms,1,1,", "P001,ms,1,1,x,",
-     r"trials.csv line 2: 25 cells, but the header has 24 columns"),
+     rf"trials.csv line 2: {len(TABLES['trials']) + 1} cells, but the header has "
+     rf"{len(TABLES['trials'])} columns"),
 ])
 def test_malformed_cells_name_file_line_and_column(null_folder, tmp_path, file, old, new, message):
     folder = _copy(null_folder, tmp_path)

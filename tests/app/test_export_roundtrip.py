@@ -175,7 +175,7 @@ def test_the_export_holds_codes_only_and_neutralises_formulas(database, tmp_path
                                     "dispose", "outcome"]
     questionnaire = _rows(tmp_path / "questionnaire.csv")
     assert list(questionnaire[0]) == ["participant_id", "condition", "position", "instrument",
-                                      "item", "value"]
+                                      "item", "value", "withdrawn"]
     assert len(questionnaire) == 5 * 4 * (6 + 5) - 5
     samples = _rows(tmp_path / "samples.csv")
     assert len(samples) == facts["samples"]
