@@ -30,7 +30,13 @@ from study_protocol.instruments import (
     known_instruments,
     validate_response,
 )
-from study_protocol.loading import bundled_protocols, load_protocol, parse_protocol, protocol_from_dict
+from study_protocol.loading import (
+    bundled_protocols,
+    field_line,
+    load_protocol,
+    parse_protocol,
+    protocol_from_dict,
+)
 from study_protocol.outcomes import OUTCOMES, classify_outcome
 from study_protocol.plan import SessionPlan, Step, build_plan, step_count
 from study_protocol.schema import ClockRules, Condition, Protocol, TrialSpec

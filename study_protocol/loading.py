@@ -85,6 +85,19 @@ def parse_protocol(text: str, source_name: str = "protocol.yaml", *, max_steps: 
     return protocol
 
 
+def field_line(text: str, loc: Loc) -> int | None:
+    """1-based line of the field at ``loc`` (``("conditions", 1, "map")``) in the YAML ``text``
+    of a protocol that :func:`parse_protocol` accepted; None if the text does not parse.
+
+    For a problem found after validation, such as a condition's map that does not load.
+    """
+    try:
+        root, _ = _parse_yaml(text, "protocol")
+    except ProtocolFileError:
+        return None
+    return _line_of(root, loc)
+
+
 def protocol_from_dict(data: Mapping[str, Any], source_name: str = "protocol") -> Protocol:
     """Validate an already parsed protocol (say, one stored as JSON); errors give fields, no lines."""
     return _validate(data, source_name, None)

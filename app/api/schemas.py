@@ -32,6 +32,24 @@ class StudyIn(Strict):
     protocol_yaml: str | None = Field(None, max_length=200_000, description="or the protocol file's text")
 
 
+class ProtocolCheckIn(Strict):
+    protocol: str | None = Field(None, description="a bundled protocol name: default or short")
+    protocol_yaml: str | None = Field(None, max_length=200_000, description="or the protocol file's text")
+
+
+class ProtocolProblemOut(BaseModel):
+    line: int | None = Field(description="1-based line of the text (null: the whole text)")
+    field: str = Field(description="the field, such as conditions[1].map (empty: the whole file)")
+    message: str
+
+
+class ProtocolCheckOut(BaseModel):
+    ok: bool = Field(description="a study can be made of this protocol")
+    errors: list[ProtocolProblemOut]
+    preview: dict | None = Field(None, description="the plan (conditions, order rule, trials with "
+                                                   "duration_s, questionnaires, clock, steps) when ok")
+
+
 class StudyOut(BaseModel):
     id: int
     name: str

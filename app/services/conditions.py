@@ -48,15 +48,21 @@ class StudyConditions:
                              speed_gain=condition.speed_gain)
 
     def check(self, protocol: Protocol, state_dim: int = 7) -> None:
-        """Build every condition's controller once; ConditionError names the one that fails."""
-        roots = (str(self.map_root.resolve()), os.path.abspath(self.map_root))
+        """Build every condition's controller once; ConditionError names the first that fails."""
         for c in protocol.conditions:
-            try:
-                self.factory.build(self.live(c), state_dim)
-            except MapReferenceError:
-                raise
-            except ConditionError as exc:  # the map root's place on the server is no business of a client
-                detail = str(exc)
-                for root in roots:
-                    detail = detail.replace(root + os.sep, "").replace(root, "the map folder")
-                raise ConditionError(f"condition {c.id!r} ({c.label}): {detail}") from exc
+            self.check_condition(c, state_dim)
+
+    def check_condition(self, condition: Condition, state_dim: int = 7) -> None:
+        """Build the condition's controller once: MapReferenceError for a map outside the map
+        root, ConditionError naming the condition for one that does not load."""
+        roots = (str(self.map_root.resolve()), os.path.abspath(self.map_root))
+        c = condition
+        try:
+            self.factory.build(self.live(c), state_dim)
+        except MapReferenceError:
+            raise
+        except ConditionError as exc:  # the map root's place on the server is no business of a client
+            detail = str(exc)
+            for root in roots:
+                detail = detail.replace(root + os.sep, "").replace(root, "the map folder")
+            raise ConditionError(f"condition {c.id!r} ({c.label}): {detail}") from exc
