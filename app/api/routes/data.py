@@ -8,8 +8,9 @@ figures, no script), with ``nosniff`` and no caching, as the dashboard's pages a
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Annotated
 
-from fastapi import APIRouter, BackgroundTasks, HTTPException
+from fastapi import APIRouter, BackgroundTasks, HTTPException, Query
 from fastapi.responses import FileResponse, HTMLResponse
 
 from app import storage
@@ -28,14 +29,16 @@ def study_name(db, study_id: int) -> str:
 # never holds up the event loop
 @router.get("/studies/{study_id}/export.zip", response_class=FileResponse)
 def export_zip(study_id: RowId, ctx: CtxDep, db: SessionDep, background: BackgroundTasks,
-                     _: CurrentAdmin) -> FileResponse:
+               _: CurrentAdmin, include_withdrawn: Annotated[bool, Query(
+                   description="also the data of participants who withdrew (their rows have "
+                               "withdrawn = 1)")] = False) -> FileResponse:
     """The tidy CSVs of the study (participants, trials, questionnaire, events, samples) and
     their codebook, zipped; pseudonymous codes only."""
     from analysis.export import export_zip as make_zip
 
     name = study_name(db, study_id)
     try:
-        path = make_zip(ctx.settings.database_url, study=name)
+        path = make_zip(ctx.settings.database_url, study=name, include_withdrawn=include_withdrawn)
     except AnalysisError as exc:
         raise HTTPException(422, str(exc)) from None
     background.add_task(Path(path).unlink, missing_ok=True)
