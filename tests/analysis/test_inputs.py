@@ -81,8 +81,8 @@ def test_a_missing_column_is_named(effect_folder, tmp_path):
      r"questionnaire.csv line 3 repeats participant_id P001, condition ms, instrument nasa_tlx, "
      r"item mental \(first at questionnaire.csv line 2\)"),
     ("trials.csv", "P001,ms,1,1,", "P001,ms,1,1,x,",
-     rf"trials.csv line 2: {len(TABLES['trials']) + 1} cells, but the header has "
-     rf"{len(TABLES['trials'])} columns"),
+     (rf"trials.csv line 2: {len(TABLES['trials']) + 1} cells, but the header has "
+      rf"{len(TABLES['trials'])} columns")),
 ])
 def test_malformed_cells_name_file_line_and_column(null_folder, tmp_path, file, old, new, message):
     folder = _copy(null_folder, tmp_path)
