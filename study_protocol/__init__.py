@@ -30,7 +30,13 @@ from study_protocol.instruments import (
     known_instruments,
     validate_response,
 )
-from study_protocol.loading import bundled_protocols, load_protocol, parse_protocol, protocol_from_dict
+from study_protocol.loading import (
+    bundled_protocols,
+    field_line,
+    load_protocol,
+    parse_protocol,
+    protocol_from_dict,
+)
 from study_protocol.outcomes import OUTCOMES, classify_outcome
 from study_protocol.plan import SessionPlan, Step, build_plan, step_count
 from study_protocol.schema import ClockRules, Condition, Protocol, TrialSpec
@@ -67,7 +73,8 @@ __all__ = [
     "ClockRules", "Protocol", "ProtocolError", "ProtocolFileError", "ResponseError", "SessionPlan",
     "SessionState", "Step", "TransitionError", "TrialSpec",
     "allowed_actions", "apply", "apply_event", "assign", "build_plan", "bundled_protocols",
-    "check_assignment", "classify_outcome", "consent", "describe", "finish", "finish_trial", "get_instrument",
+    "check_assignment", "classify_outcome", "consent", "describe", "field_line", "finish", "finish_trial",
+    "get_instrument",
     "interrupt_trial", "known_instruments", "latin_square_orders", "load_protocol",
     "pair_id", "parse_protocol", "protocol_from_dict", "replay", "start_session",
     "start_trial", "step_count", "submit_questionnaire", "tlx_raw_score", "tlx_weighted_score",
