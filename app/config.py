@@ -19,6 +19,8 @@
 | ``TELEOP_STUDY_MAX_BODY_BYTES`` | ``2097152`` (2 MiB): a larger request body is refused with 413 before it is read |
 | ``TELEOP_STUDY_MAX_SOCKETS_PER_LINK`` | ``4``: WebSockets one participant link may have opening or open at once |
 | ``TELEOP_STUDY_ALLOWED_ORIGINS`` | none: origins besides the server's own that may send admin writes, comma-separated (``https://study.example.org``, the public address behind a proxy) |
+| ``TELEOP_STUDY_PUBLIC_URL`` | none: the address participants reach (``https://study.example.org``); every link and QR code uses it, else the address the dashboard was opened on |
+| ``TELEOP_STUDY_TLS_CERTFILE`` / ``TELEOP_STUDY_TLS_KEYFILE`` | none: serve HTTPS with this certificate and key (PEM files; both or neither) |
 | ``TELEOP_STUDY_TRUSTED_PROXIES`` | none: addresses or networks (``10.0.0.5``, ``172.16.0.0/12``) whose ``X-Forwarded-For`` and ``X-Forwarded-Proto`` are believed, comma-separated |
 
 A well-known or short admin password ("admin", "changeme"...) is refused outside
@@ -34,7 +36,7 @@ from typing import Annotated, Any, Literal
 from urllib.parse import urlsplit
 
 from pydantic import (
-    AliasChoices, Field, SecretStr, ValidationError, field_validator, model_validator,
+    AliasChoices, AnyHttpUrl, Field, SecretStr, ValidationError, field_validator, model_validator,
 )
 from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
 
@@ -90,6 +92,10 @@ class Settings(BaseSettings):
     max_sockets_per_link: int = Field(4, ge=2, le=64)  # 2: a reconnecting page and the one it replaces
     allowed_origins: Annotated[tuple[str, ...], NoDecode] = ()
     trusted_proxies: Annotated[tuple[str, ...], NoDecode] = ()
+    # the address participants reach; links and QR codes use it (None: the dashboard's address)
+    public_url: AnyHttpUrl | None = None
+    tls_certfile: Path | None = None  # serve HTTPS with this certificate (PEM) and key
+    tls_keyfile: Path | None = None
 
     @property
     def is_development(self) -> bool:
@@ -120,6 +126,18 @@ class Settings(BaseSettings):
                 raise ValueError(f"{item!r} is not an IP address or network (e.g. 10.0.0.5 or "
                                  "172.16.0.0/12)") from None
         return items
+
+    @model_validator(mode="after")
+    def _tls_pair(self) -> Settings:
+        """A certificate needs its key and the other way round; both must be readable files."""
+        given = [name for name in ("tls_certfile", "tls_keyfile") if getattr(self, name) is not None]
+        if len(given) == 1:
+            missing = ({"tls_certfile", "tls_keyfile"} - set(given)).pop()
+            raise ValueError(f"{env_name(given[0])} is set without {env_name(missing)}: HTTPS needs both")
+        for name in given:
+            if not getattr(self, name).is_file():
+                raise ValueError(f"{env_name(name)}: no such file {str(getattr(self, name))!r}")
+        return self
 
     @model_validator(mode="after")
     def _no_default_secret(self) -> Settings:

@@ -33,11 +33,15 @@ def run(args: argparse.Namespace) -> int:
         print(f"teleop-study serve: {exc}", file=sys.stderr)
         return 2
     docs = " (API docs at /docs)" if settings.api_docs else ""
-    print(f"teleop-study: serving on http://{settings.host}:{settings.port}/{docs}", file=sys.stderr, flush=True)
+    scheme = "https" if settings.tls_certfile is not None else "http"
+    print(f"teleop-study: serving on {scheme}://{settings.host}:{settings.port}/{docs}", file=sys.stderr, flush=True)
+    if settings.public_url is not None:
+        print(f"teleop-study: participant links use {settings.public_url}", file=sys.stderr, flush=True)
     # X-Forwarded-For/-Proto only from the proxies named in the settings: uvicorn's default
     # believes them from loopback, which let any local client pick its address
     trusted = list(settings.trusted_proxies)
     uvicorn.run(create_app(settings), host=settings.host, port=settings.port, log_level="warning",
                 ws_per_message_deflate=False, ws_max_size=65536, timeout_graceful_shutdown=5,
-                proxy_headers=bool(trusted), forwarded_allow_ips=trusted or None)
+                proxy_headers=bool(trusted), forwarded_allow_ips=trusted or None,
+                ssl_certfile=settings.tls_certfile, ssl_keyfile=settings.tls_keyfile)
     return 0

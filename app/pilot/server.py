@@ -1,4 +1,4 @@
-"""A ``teleop-study serve`` child process on a free loopback port, for pilots and load tests.
+"""A ``teleop-study serve`` child process on a free port (loopback by default), for pilots and tests.
 
 The child gets its settings from the environment (``DATABASE_URL``,
 ``TELEOP_STUDY_PROTOCOL``, ``TELEOP_STUDY_PORT``, ``TELEOP_STUDY_ADMIN_PASSWORD``);
@@ -12,6 +12,7 @@ import os
 import secrets
 import signal
 import socket
+import ssl
 import subprocess
 import sys
 import time
@@ -33,12 +34,18 @@ class LocalServer:
     default SQLite URL, the database); ``env`` adds variables for the child."""
 
     def __init__(self, database_url: str, workdir: str | Path, *, protocol: str = "short",
-                 admin_password: str | None = None, env: dict[str, str] | None = None) -> None:
+                 admin_password: str | None = None, env: dict[str, str] | None = None,
+                 host: str = "127.0.0.1", port: int | None = None, tls: tuple[Path, Path] | None = None) -> None:
+        """host, port: where to listen (port None: a free one); tls: (certificate, key) PEM
+        files to serve HTTPS with (the certificate is also what :meth:`start` trusts)."""
         self.database_url, self.protocol = database_url, protocol
         self.workdir = Path(workdir)
         self.admin_password = admin_password or secrets.token_urlsafe(18)
-        self.port = free_port()
-        self.url = f"http://127.0.0.1:{self.port}"
+        self.port = free_port() if port is None else port
+        self.host, self.tls = host, tls
+        self.url = f"{'https' if tls else 'http'}://{host}:{self.port}"
+        # what a client of this server trusts: its own certificate, for a self-signed one
+        self.verify: ssl.SSLContext | bool = ssl.create_default_context(cafile=str(tls[0])) if tls else True
         self.log = self.workdir / "server.log"
         self._env = dict(env or {})
         self.proc: subprocess.Popen | None = None
@@ -55,7 +62,9 @@ class LocalServer:
         self.workdir.mkdir(parents=True, exist_ok=True)
         env = {**os.environ, **self._env, "DATABASE_URL": self.database_url,
                "TELEOP_STUDY_ADMIN_PASSWORD": self.admin_password, "TELEOP_STUDY_PROTOCOL": self.protocol,
-               "TELEOP_STUDY_PORT": str(self.port), "TELEOP_STUDY_HOST": "127.0.0.1"}
+               "TELEOP_STUDY_PORT": str(self.port), "TELEOP_STUDY_HOST": self.host}
+        if self.tls is not None:
+            env["TELEOP_STUDY_TLS_CERTFILE"], env["TELEOP_STUDY_TLS_KEYFILE"] = map(str, self.tls)
         with open(self.log, "ab") as log:
             self.proc = subprocess.Popen([sys.executable, "-m", "app.cli.main", "serve"], cwd=self.workdir,
                                          env=env, stdout=log, stderr=subprocess.STDOUT)
@@ -64,7 +73,7 @@ class LocalServer:
             if self.proc.poll() is not None:
                 raise RuntimeError(f"the server exited ({self.proc.returncode}):\n{self.log_tail()}")
             try:
-                if httpx.get(self.url + "/api/health", timeout=1.0).status_code == 200:
+                if httpx.get(self.url + "/api/health", timeout=1.0, verify=self.verify).status_code == 200:
                     return self
             except httpx.HTTPError:
                 pass

@@ -36,6 +36,14 @@ def test_compose_has_the_app_and_postgres_with_volume_healthcheck_and_no_default
     assert 'CMD ["teleop-study", "serve"]' in dockerfile
 
 
+def test_compose_can_put_https_in_front_of_the_app():
+    compose = yaml.safe_load((ROOT / "docker-compose.yml").read_text())
+    app, proxy = compose["services"]["app"], compose["services"]["proxy"]
+    assert proxy["profiles"] == ["https"] and "--to app:8000" in proxy["command"]  # only when asked for
+    assert "443:443" in proxy["ports"] and any(v.startswith("caddydata:") for v in proxy["volumes"])
+    assert {"TELEOP_STUDY_PUBLIC_URL", "TELEOP_STUDY_TRUSTED_PROXIES"} <= set(app["environment"])
+
+
 @pytest.mark.slow
 def test_the_start_waits_for_a_database_that_comes_up_late(private_postgres):
     from app.db.migrate import current_revision, head_revision

@@ -8,7 +8,9 @@
   what the live table shows besides: the condition's label, the trial's number and
   kind, and the resets so far in the running trial;
 - ``GET /api/admin/dashboard/data``: which data tools this server has (exports,
-  reports), for the Data page.
+  reports), for the Data page;
+- ``GET /api/admin/dashboard/links``: where participant links point, and the warnings
+  of :mod:`app.api.link_address` (a loopback address, plain http elsewhere).
 """
 
 from __future__ import annotations
@@ -17,12 +19,13 @@ import importlib.util
 import io
 
 import segno
-from fastapi import APIRouter
+from fastapi import APIRouter, Request
 from fastapi.responses import Response
 from pydantic import Field
 
 from app import storage
 from app.api.deps import CtxDep, CurrentAdmin, RowId, SessionDep
+from app.api.link_address import link_base, link_warnings
 from app.api.routes.live import live_sessions
 from app.api.schemas import Strict
 
@@ -93,3 +96,11 @@ def _has_module(name: str) -> bool:
 def data_tools(_: CurrentAdmin) -> dict:
     """Which of the analysis tools exist in this installation."""
     return {"export": _has_module("analysis.export"), "report": _has_module("analysis.report")}
+
+
+@router.get("/dashboard/links")
+def links(request: Request, ctx: CtxDep, _: CurrentAdmin) -> dict:
+    """Where participant links point (``base``), whether TELEOP_STUDY_PUBLIC_URL sets it,
+    and what would keep participants on other machines from using them (``warnings``)."""
+    base = link_base(request, ctx.settings)
+    return {"base": base, "public_url_set": ctx.settings.public_url is not None, "warnings": link_warnings(base)}

@@ -6,6 +6,7 @@ from fastapi import APIRouter, Request
 
 from app import storage
 from app.api.deps import CtxDep, CurrentAdmin, RowId, SessionDep
+from app.api.link_address import participant_link
 from app.api.schemas import (
     AnswerSummaryOut, EnrolIn, EnrolOut, LinkOut, ParticipantOut, QuestionnaireOut, StudyIn, StudyOut, TrialOut,
     WithdrawIn,
@@ -33,11 +34,6 @@ def participant_out(ctx, db, p: Participant) -> ParticipantOut:
                           condition_order=list(a.condition_order), assignment_method=a.method,
                           latin_square_row=a.latin_square_row, step=where.state.step,
                           session_status=where.state.status, live=ctx.live.status_of(p.id))
-
-
-def participant_link(request: Request, token: str) -> str:
-    """The participant's personal link on the address the dashboard was opened on."""
-    return str(request.base_url).rstrip("/") + f"/p/{token}"
 
 
 @router.get("/studies", response_model=list[StudyOut])
@@ -82,7 +78,8 @@ def enrol(study_id: RowId, body: EnrolIn, request: Request, ctx: CtxDep, db: Ses
     protocol = ctx.flow.protocols.get(db, study_id)
     participant, token = storage.enrol_participant(
         db, study_id=study_id, code=body.code, plan=lambda index: condition_plan(protocol, index))
-    return EnrolOut(id=participant.id, code=participant.code, link=participant_link(request, token), token=token,
+    return EnrolOut(id=participant.id, code=participant.code, link=participant_link(request, ctx.settings, token),
+                    token=token,
                     condition_order=list(participant.assignment.condition_order))
 
 
@@ -99,7 +96,7 @@ def reissue_link(participant_id: RowId, request: Request, ctx: CtxDep, db: Sessi
         token = storage.rotate_token(db, participant_id=p.id)
         storage.add_event(db, participant_id=p.id, kind="link_reissued", payload={"by": admin.username})
     ctx.live.close_session(p.id, "the link was reissued")
-    return LinkOut(id=p.id, code=p.code, link=participant_link(request, token), token=token)
+    return LinkOut(id=p.id, code=p.code, link=participant_link(request, ctx.settings, token), token=token)
 
 
 @router.get("/participants/{participant_id}", response_model=ParticipantOut)

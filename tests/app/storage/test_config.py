@@ -108,3 +108,31 @@ def test_origins_and_proxies_are_comma_lists_checked_at_start(monkeypatch):
         load_settings()
     assert "TELEOP_STUDY_ALLOWED_ORIGINS: 'study.example.org/admin' is not an origin" in str(caught.value)
     assert "TELEOP_STUDY_TRUSTED_PROXIES: 'proxy.lab' is not an IP address or network" in str(caught.value)
+
+
+def test_https_needs_a_certificate_and_its_key(tmp_path):
+    cert, key = tmp_path / "cert.pem", tmp_path / "key.pem"
+    cert.write_text("-----BEGIN CERTIFICATE-----\n")
+    with pytest.raises(ConfigError, match="TELEOP_STUDY_TLS_CERTFILE is set without TELEOP_STUDY_TLS_KEYFILE"):
+        load_settings(tls_certfile=cert)
+    with pytest.raises(ConfigError, match="TELEOP_STUDY_TLS_KEYFILE: no such file"):
+        load_settings(tls_certfile=cert, tls_keyfile=key)
+    key.write_text("-----BEGIN PRIVATE KEY-----\n")
+    assert load_settings(tls_certfile=cert, tls_keyfile=key).tls_keyfile == key
+
+
+def test_the_public_url_must_be_an_http_address():
+    assert str(load_settings(public_url="https://study.lab.example").public_url) == "https://study.lab.example/"
+    with pytest.raises(ConfigError, match="TELEOP_STUDY_PUBLIC_URL"):
+        load_settings(public_url="study.lab.example")
+
+
+@pytest.mark.parametrize(("base", "kinds"), [
+    ("http://127.0.0.1:8000", ["loopback"]), ("http://localhost:8000", ["loopback"]), ("http://[::1]:8000", ["loopback"]),
+    ("http://192.0.2.2:8000", ["insecure"]), ("http://lab-host:8000", ["insecure"]),
+    ("https://192.0.2.2:8443", []), ("https://study.lab.example", []),
+])
+def test_links_that_participants_could_not_use_are_warned_of(base, kinds):
+    from app.api.link_address import link_warnings
+
+    assert [w["kind"] for w in link_warnings(base)] == kinds

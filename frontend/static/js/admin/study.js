@@ -70,6 +70,14 @@ async function loadAnswers() {
       h("td", {}, r.n ? Object.entries(r.item_medians).map(([item, v]) => `${item} ${value(v)}`).join(", ") : "–"))))));
 }
 
+/** Why participants on other machines could not use the links made here (a loopback
+ * address; plain http, where their gamepad does not work), from the server. */
+async function loadLinkWarnings() {
+  const links = await adminApi("GET", "/api/admin/dashboard/links");
+  replace(document.getElementById("link-warnings"), links.warnings.map((w) =>
+    h("p", { class: "notice link-warning", dataset: { kind: w.kind } }, h("strong", {}, "Links: "), w.message)));
+}
+
 function showEnrolled(body) {
   replace(document.getElementById("enrolled"), h("div", { class: "card success", id: "enrolment" },
     h("h3", {}, `Enrolled ${body.code}`),
@@ -103,6 +111,7 @@ startPage().then(async () => {
   if (await loadStudy()) {
     await loadParticipants();
     await loadAnswers();
+    await loadLinkWarnings();
     setInterval(() => loadParticipants().catch(() => {}), 3000);
     setInterval(() => loadAnswers().catch(() => {}), 10000);
   }
