@@ -1,11 +1,13 @@
 #!/usr/bin/env bash
 # System packages the tests need, from Debian: PostgreSQL (a real server for the
-# storage and server tests) and chromium (the browser tests). Installed with
+# storage and server tests), chromium (the browser tests) and openssl (the HTTPS
+# test's certificate). Installed with
 # apt-get when missing and when run as root; otherwise it says what to install.
 set -euo pipefail
 missing=()
 ls /usr/lib/postgresql/*/bin/initdb >/dev/null 2>&1 || missing+=(postgresql)
 [ -x /usr/bin/chromium ] || missing+=(chromium)
+command -v openssl >/dev/null 2>&1 || missing+=(openssl)
 [ ${#missing[@]} -eq 0 ] && exit 0
 if [ "$(id -u)" != 0 ]; then
   echo "system-deps.sh: please install: apt-get install -y ${missing[*]}" >&2
