@@ -33,6 +33,7 @@ th:first-child,td:first-child{text-align:left}
 th{background:#f3f3f3}
 .sig{font-weight:bold;color:#a00}
 .note{color:#555;font-size:.9em}
+.warn{color:#7a4500}
 img{max-width:100%;border:1px solid #eee;margin:.4em 0}
 """
 #: the Content-Security-Policy the report works under (for a server that serves it): its one
@@ -145,6 +146,47 @@ def _all_tests(a: StudyAnalysis) -> str:
                    "post-hoc, correction", "significant pairs"], rows)
 
 
+#: fewer values than this per mapping: a rank test says little (the report warns)
+MIN_GROUP = 5
+
+
+def _who_used_what(a: StudyAnalysis) -> str:
+    """Which mapping each participant used at each position (from their ratings)."""
+    if a.ratings is None or a.ratings.empty:
+        return '<p class="note">no ratings: the order of the mappings is not known here</p>'
+    seen = a.ratings[["participant_id", "position", "condition"]].drop_duplicates()
+    order = seen.pivot_table(index="participant_id", columns="position", values="condition", aggfunc="first")
+    positions = sorted(order.columns)
+    rows = [[escape(str(pid))] + [escape(condition_label(order.at[pid, p])) if isinstance(order.at[pid, p], str)
+                                  else "–" for p in positions] for pid in order.index]
+    return _table(["participant"] + [f"position {p}" for p in positions], rows)
+
+
+def small_groups(a: StudyAnalysis) -> list[str]:
+    """One line per measure rated by fewer than MIN_GROUP participants for some mapping."""
+    if a.ratings is None or a.ratings.empty:
+        return []
+    counts = a.ratings.dropna(subset=["value"]).groupby(["measure", "condition"])["participant_id"].nunique()
+    measures_by_counts: dict[str, list[str]] = {}  # measures with the same small groups share a line
+    for measure, per in counts.groupby(level="measure"):
+        few = {c: int(n) for (_, c), n in per.items() if n < MIN_GROUP}
+        few.update({c: 0 for c in a.conditions if (measure, c) not in per.index})
+        if few:
+            listed = ", ".join(f"{condition_label(c)} {n}" for c, n in sorted(few.items()))
+            measures_by_counts.setdefault(listed, []).append(str(measure))
+    return [f"{', '.join(measures)}: {listed} participant(s)" for listed, measures in measures_by_counts.items()]
+
+
+def _small_groups_warning(a: StudyAnalysis) -> str:
+    lines = small_groups(a)
+    if not lines:
+        return ""
+    items = "".join(f"<li>{escape(line)}</li>" for line in lines)
+    return (f'<p class="warn"><b>Groups too small for a test:</b> with fewer than {MIN_GROUP} '
+            f"participants for a mapping, a rank test can hardly find a difference, and its "
+            f"p-values are rough. Read the tests of these measures with care:</p><ul>{items}</ul>")
+
+
 def _image(name: str, figure: Figure | bytes) -> str:
     png = figure if isinstance(figure, bytes) else figure_png(figure)
     data = base64.b64encode(png).decode("ascii")
@@ -170,6 +212,8 @@ def build_report(analysis: StudyAnalysis, figures: dict[str, Figure | bytes] | N
 <p>Source: {escape(source or "–")}. Participants analysed: {len(a.participants)}
 ({escape(", ".join(a.participants))}); left out: {excluded}.
 Mappings: {escape(", ".join(condition_label(c) for c in a.conditions))}.</p>
+{_small_groups_warning(a)}
+<h2>Who used which mapping</h2>{_who_used_what(a)}
 <h2>Which test fits</h2><p>{escape(WHY_FRIEDMAN)}</p><p>{escape(WHY_ORDER)}</p>{design}
 <h2>Workload and ratings</h2>{_measures_section(a)}
 <h2>Figures</h2>{images or '<p class="note">no figures</p>'}

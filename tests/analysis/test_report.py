@@ -77,3 +77,23 @@ def test_render_report_for_the_dashboard(effect_folder):
     html, analysis, figures = render_report(load_csv(effect_folder))
     assert html.count("data:image/png;base64,") == len(figures) == 4
     assert analysis.test("within", "nasa_tlx").significant
+
+
+def test_the_report_says_who_used_which_mapping_and_warns_of_small_groups(studied, tmp_path):
+    from analysis.report import MIN_GROUP, small_groups
+    from analysis.synthetic import SyntheticStudy, write_synthetic_study
+
+    analysis, _ = studied  # 15 participants: no warning
+    html = build_report(analysis, {})
+    assert small_groups(analysis) == [] and "Groups too small" not in html
+    assert "Who used which mapping" in html and html.count("<td>P0") >= 15
+
+    few = analyse(load_csv(write_synthetic_study(tmp_path, SyntheticStudy(participants=3, samples_per_trial=0,
+                                                                          seed=3))))
+    assert 3 < MIN_GROUP
+    [line] = small_groups(few)  # every measure has the same three raters per mapping: one line
+    assert line.startswith("likert.control") and "nasa_tlx" in line and "NOAH 3" in line
+    html = build_report(few, {})
+    assert "Groups too small for a test" in html
+    order = html[html.index("Who used which mapping"):html.index("Which test fits")]
+    assert order.count("<tr>") == 1 + 3 and order.count("Mode switching") == 3  # always first
