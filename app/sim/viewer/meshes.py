@@ -281,3 +281,27 @@ def visual_bounds(model: mujoco.MjModel, data: mujoco.MjData, groups: tuple[int,
     rot = data.geom_xmat[ids].reshape(-1, 3, 3)
     world = np.einsum("gij,gkj->gki", rot, corners) + data.geom_xpos[ids][:, None]
     return world.reshape(-1, 3).min(axis=0), world.reshape(-1, 3).max(axis=0)
+
+
+
+def cluster(part: MeshPart, cell: float, min_faces: int = 0) -> MeshPart:
+    """``part`` simplified by vertex clustering (Rossignac and Borrel): the vertices in
+    each cube of ``cell`` [m] become one at their mean, and faces that collapse are
+    dropped. Detail under the cell size goes; silhouettes and flat areas stay. A part
+    of at most ``min_faces`` faces (a finger, the cup: small, and what a participant
+    watches closely) is returned as it is, as is every part for ``cell`` <= 0."""
+    if cell <= 0 or len(part.faces) <= min_faces:
+        return part
+    keys = np.floor(part.vertices / cell).astype(np.int64)
+    _, inverse, counts = np.unique(keys, axis=0, return_inverse=True, return_counts=True)
+    inverse = inverse.reshape(-1)
+    sums = np.zeros((len(counts), 3))
+    np.add.at(sums, inverse, part.vertices)
+    faces = inverse[part.faces]
+    keep = (faces[:, 0] != faces[:, 1]) & (faces[:, 1] != faces[:, 2]) & (faces[:, 0] != faces[:, 2])
+    faces = faces[keep]
+    faces = np.unique(np.sort(faces, axis=1), axis=0, return_index=True)[1]
+    faces = inverse[part.faces][keep][np.sort(faces)]  # one of each triangle, its winding kept
+    used, remap = np.unique(faces, return_inverse=True)
+    verts = (sums / counts[:, None])[used]
+    return MeshPart(verts.astype(np.float32), remap.reshape(-1, 3).astype(np.int32), part.rgba)

@@ -1,7 +1,10 @@
 """Body poses of a MuJoCo world streamed to a viser server.
 
 :class:`SceneStream` adds the merged body meshes once, as one frame node per body
-(``/world/<body name>``) holding one mesh per colour, and :meth:`SceneStream.push`
+(``/world/<body name>``) holding one mesh per colour, lit, shaded and simplified as its
+:class:`~app.sim.viewer.style.ViewStyle` says (a participant's view: no shadows, no
+environment map, the Panda's meshes simplified, so that software WebGL draws it at
+frame rates a person can steer by), and :meth:`SceneStream.push`
 sends a frame: the poses of the bodies that moved since the last push, all inside
 one ``server.atomic()`` block, then ``server.flush()`` after the block (flushing
 inside it dropped delivery to 11-28 fps, docs/design.md section 3). Static bodies get
@@ -19,13 +22,21 @@ controller or action map in use reaches the page (the study is single-blind).
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Protocol
 
 import mujoco
 import numpy as np
 import viser
 
-from app.sim.viewer.meshes import VISUAL_GROUPS, BodyMesh, body_meshes, visual_bounds
+from app.sim.viewer.meshes import (
+    VISUAL_GROUPS,
+    BodyMesh,
+    body_meshes,
+    cluster,
+    visual_bounds,
+)
+from app.sim.viewer.style import PARTICIPANT, ViewStyle
 
 ROOT = "/world"
 POSITION_TOL = 1e-4  # m: a body that moved less is not sent again (a pixel is about 2 mm)
@@ -96,12 +107,15 @@ class SceneStream:
     """
 
     def __init__(self, server: viser.ViserServer, source: PoseSource, *, root: str = ROOT,
-                 groups: tuple[int, ...] = VISUAL_GROUPS, set_camera: bool = True) -> None:
-        self.server, self.source, self.root = server, source, root
-        self.bodies: list[BodyMesh] = body_meshes(source.model, groups)
+                 groups: tuple[int, ...] = VISUAL_GROUPS, set_camera: bool = True,
+                 style: ViewStyle = PARTICIPANT) -> None:
+        self.server, self.source, self.root, self.style = server, source, root, style
         d = source.data
+        # the meshes as sent: big ones simplified if the style says so (the Panda's links)
+        self.bodies: list[BodyMesh] = [simplified(b, style) for b in body_meshes(source.model, groups)]
         self.handles: dict[int, viser.FrameHandle] = {}
         with server.atomic():
+            style.apply(server)
             for body in self.bodies:
                 self.handles[body.body_id] = self._add_body(body, d.xpos[body.body_id], d.xquat[body.body_id])
         server.flush()
@@ -133,8 +147,13 @@ class SceneStream:
         frame = scene.add_frame(name, show_axes=False, position=tuple(pos), wxyz=tuple(quat))
         for i, part in enumerate(body.parts):
             alpha = part.rgba[3]
+            casts = self.style.shadows and (self.style.shadow_casters is None
+                                            or body.name in self.style.shadow_casters)
             scene.add_mesh_simple(f"{name}/part{i}", part.vertices, part.faces, color=rgb255(part.rgba),
-                                  opacity=None if alpha >= 1.0 else alpha)
+                                  opacity=None if alpha >= 1.0 else alpha, material=self.style.material,
+                                  flat_shading=self.style.flat_shading, cast_shadow=casts,
+                                  receive_shadow=self.style.shadows and (self.style.shadow_casters is None
+                                                                         or body.static))
         return frame
 
     def push(self) -> int:
@@ -159,6 +178,14 @@ class SceneStream:
         self._sent_pos[moved] = pos[moved]
         self._sent_quat[turned] = quat[turned]
         return len(changed)
+
+
+def simplified(body: BodyMesh, style: ViewStyle) -> BodyMesh:
+    """``body`` with its parts simplified as ``style`` says (:func:`app.sim.viewer.meshes.cluster`)."""
+    if style.simplify_cell <= 0:
+        return body
+    parts = tuple(cluster(p, style.simplify_cell, style.simplify_min_faces) for p in body.parts)
+    return dataclasses.replace(body, parts=parts)
 
 
 def frame_task(server: viser.ViserServer, lower: np.ndarray, upper: np.ndarray,

@@ -1,0 +1,78 @@
+"""How the 3-D view is lit and shaded: what each frame of a browser's renderer costs.
+
+viser's client (1.1) renders, unless the server says otherwise, with an image-based
+environment map ("city", a PBR reflection of every fragment), two directional lights
+of which one casts cascaded shadows (3 cascades of 1024x1024 shadow maps: every mesh
+that casts a shadow is drawn three more times per frame, and every fragment of a mesh
+that receives one takes percentage-closer samples from each cascade), and
+``MeshStandardMaterial`` for every mesh. On a GPU that is cheap; in a browser with
+software WebGL (SwiftShader, what a lab laptop without GPU acceleration or a headless
+chromium gets) a frame of the task scene took seconds (README, "bench client").
+
+:class:`ViewStyle` says what the server asks for; :data:`PARTICIPANT` is the style a
+participant's view uses (measured side by side with ``python -m bench.view_render``,
+figures there and in the README). The world and its meshes know nothing of it: the viewer
+applies it when it adds the scene (:class:`app.sim.viewer.stream.SceneStream`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import viser
+
+Material = Literal["standard", "toon3", "toon5"]
+HDRI = Literal["apartment", "city", "dawn", "forest", "lobby", "night", "park", "studio", "sunset", "warehouse"]
+
+
+@dataclass(frozen=True)
+class ViewStyle:
+    """Lights, shadows and materials of a view.
+
+    ``shadows``: the default light casts shadows and the meshes cast and receive them;
+    ``environment``: a viser HDRI preset for image-based lighting, or None for none
+    (``"viser-default"``: leave viser's own default, the "city" map);
+    ``ambient``: intensity of an ambient light that stands in for the environment's
+    fill light, 0 for none; ``material``: viser's mesh
+    material; ``flat_shading``: per-face normals; ``simplify_cell`` [m]: meshes simplified by
+    vertex clustering at this cell size (:func:`app.sim.viewer.meshes.cluster`), 0: as
+    they are, and parts of at most ``simplify_min_faces`` faces always as they are;
+    ``shadow_casters``: with shadows, only these bodies cast one and only static
+    bodies receive them (None: every mesh casts and receives).
+    """
+
+    shadows: bool = True
+    environment: HDRI | Literal["viser-default"] | None = "viser-default"
+    ambient: float = 0.0
+    material: Material = "standard"
+    flat_shading: bool = False
+    simplify_cell: float = 0.0
+    simplify_min_faces: int = 2000
+    shadow_casters: frozenset[str] | None = None
+
+    def apply(self, server: viser.ViserServer) -> None:
+        """Send the lights and the environment to ``server``'s clients (now and later ones)."""
+        scene = server.scene
+        scene.configure_default_lights(enabled=True, cast_shadow=self.shadows)
+        if self.environment != "viser-default":
+            scene.configure_environment_map(hdri=self.environment)
+        if self.ambient > 0.0:
+            scene.add_light_ambient("/lights/fill", intensity=self.ambient)
+
+
+#: what viser draws when the server sets nothing (the code before issue 14's render work)
+VISER_DEFAULT = ViewStyle()
+
+#: A participant's view. Measured side by side in chromium's software WebGL on a 2-core
+#: machine (``python -m bench.view_render``, medians, README "bench client"): viser's
+#: default 0.3 frames/s (177 draw calls a frame: every mesh once for the picture and
+#: three times for the shadow cascades); without shadows 0.65; without the environment
+#: map 0.9; without both 2.0; and with the Panda's meshes simplified at 5 mm (144k
+#: triangles -> 50k) 1.9x more again. Shadows only from the hand, fingers and cup still
+#: cost half the frame rate, so there are none; an ambient light stands in for the
+#: environment's fill (the arm, the fingers, the cup, the bin and the table keep their
+#: colours and shading). The cheaper material (toon) gained ~10%, within the noise: kept
+#: standard. view-reporter.js does the browser's part for a software renderer
+#: (no antialiasing, half the pixels).
+PARTICIPANT = ViewStyle(shadows=False, environment=None, ambient=1.0, simplify_cell=0.005)
