@@ -12,6 +12,12 @@
 // main thread, and its renderer is paced to at most RENDER_SHARE of that thread: after a frame
 // that took `spent` ms, display frames are skipped until everything else has had
 // `spent * (1 / RENDER_SHARE - 1)` ms.
+//
+// Where WebGL runs in software (SwiftShader, llvmpipe: no GPU, or none the browser will use),
+// the view is made cheaper to draw before viser creates its context (the second part, below):
+// a frame of the task scene at full size with antialiasing took ~150 ms of rasterising there
+// (docs/design.md section 3.1, README "bench client"). That runs in every tab, the
+// experimenter's included.
 (() => {
   "use strict";
   if (window.parent === window) return; // opened on its own (the experimenter's tab): nothing to tell
@@ -78,4 +84,45 @@
   window.addEventListener("keydown", onKey, true);
   window.addEventListener("keyup", onKey, true);
   window.addEventListener("blur", () => post({ key: { type: "blur" } }));
+})();
+
+// A software renderer rasterises every pixel, every sample and every copy on the CPUs the page's
+// input also needs. Measured side by side here (python -m bench.view_render, the task scene
+// without shadows or environment map): no antialiasing 2.0 -> 5.4 frames/s, no preserved drawing
+// buffer (viser keeps it for screenshots, which a participant's view never takes) 5.9 -> 6.6, half
+// the device pixels per CSS pixel (viser's own `fixedDpr` URL setting, read when its bundle
+// starts) 6.6 -> 9.3, with the simplified meshes 10.6 -> 17. A GPU is left as it is.
+(() => {
+  "use strict";
+  const SOFTWARE_RENDERER = /swiftshader|llvmpipe|softpipe|software|basic render/i;
+  const SOFTWARE_DPR = 0.5;
+
+  const isSoftwareWebGL = () => {
+    try {
+      const gl = document.createElement("canvas").getContext("webgl2") ||
+        document.createElement("canvas").getContext("webgl");
+      if (!gl) return false;
+      const info = gl.getExtension("WEBGL_debug_renderer_info");
+      const name = String(gl.getParameter(info ? info.UNMASKED_RENDERER_WEBGL : gl.RENDERER));
+      const lose = gl.getExtension("WEBGL_lose_context");
+      if (lose) lose.loseContext();
+      return SOFTWARE_RENDERER.test(name);
+    } catch (err) {
+      return false;
+    }
+  };
+  if (!isSoftwareWebGL()) return;
+
+  const url = new URL(window.location.href);
+  if (!url.searchParams.has("fixedDpr")) { // a fixedDpr given in the URL wins
+    url.searchParams.set("fixedDpr", String(SOFTWARE_DPR));
+    window.history.replaceState(window.history.state, "", url);
+  }
+  const getContext = HTMLCanvasElement.prototype.getContext;
+  HTMLCanvasElement.prototype.getContext = function (kind, attrs) {
+    if (kind === "webgl2" || kind === "webgl") {
+      attrs = { ...(attrs || {}), antialias: false, preserveDrawingBuffer: false };
+    }
+    return getContext.call(this, kind, attrs);
+  };
 })();
