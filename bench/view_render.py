@@ -54,24 +54,28 @@ CHANGES = {
     "toon3": "MeshToonMaterial (3 tones) instead of MeshStandardMaterial",
     "flat": "flat shading",
     "cluster<mm>": "meshes simplified by vertex clustering at a cell of mm millimetres",
+    "min<faces>": "parts of at most this many faces are not simplified",
     "dpr<x>": "viser's fixedDpr URL parameter: the canvas at x device pixels per CSS pixel",
     "no-aa": "the WebGL context without antialiasing (MSAA)",
     "no-pdb": "the WebGL context without preserveDrawingBuffer (viser asks for it, for screenshots)",
 }
 TASK_CASTERS = frozenset({"hand", "left_finger", "right_finger", "cup"})
-DEFAULT_VARIANTS = ("viser", "no-shadows", "no-env", "toon3", "cluster5", "dpr0.5", "no-aa",
-                    "participant")
+DEFAULT_VARIANTS = (  # each change alone on viser's default, then one after the other
+    "viser", "no-shadows", "no-env", "toon3", "cluster8", "no-aa", "no-pdb", "dpr0.5",
+    "no-shadows+no-env", "no-shadows+no-env+toon3", "no-shadows+no-env+cluster8", "no-shadows+no-env+no-aa",
+    "no-shadows+no-env+no-aa+no-pdb", "no-shadows+no-env+no-aa+no-pdb+dpr0.5", "participant")
 
 
 def variant(name: str) -> tuple[ViewStyle, float | None, dict[str, bool]]:
     """(style, fixedDpr or None, WebGL context attributes to force) of a variant: "viser"
     (what viser draws by default), "participant" (a participant's view: its style, and
     the project's view reporter in the page, which makes a software renderer's frames
-    cheaper, :data:`REPORTER`) or changes of viser's default joined by "+"."""
-    if name in ("viser", "participant"):
-        return (VISER_DEFAULT if name == "viser" else PARTICIPANT), None, {}
-    style, dpr, attrs = VISER_DEFAULT, None, {}
-    for change in name.split("+"):
+    cheaper, :data:`REPORTER`), either followed by changes joined by "+"
+    ("participant+min4000"), or changes of viser's default joined by "+"."""
+    changes = name.split("+")
+    base = changes.pop(0) if changes[0] in ("viser", "participant") else "viser"
+    style, dpr, attrs = (VISER_DEFAULT if base == "viser" else PARTICIPANT), None, {}
+    for change in changes:
         if change == "no-shadows":
             style = dataclasses.replace(style, shadows=False)
         elif change == "no-env":
@@ -84,6 +88,8 @@ def variant(name: str) -> tuple[ViewStyle, float | None, dict[str, bool]]:
             style = dataclasses.replace(style, flat_shading=True)
         elif change.startswith("cluster"):
             style = dataclasses.replace(style, simplify_cell=float(change[7:]) / 1000.0)
+        elif change.startswith("min"):
+            style = dataclasses.replace(style, simplify_min_faces=int(change[3:]))
         elif change.startswith("dpr"):
             dpr = float(change[3:])
         elif change == "no-aa":
@@ -175,7 +181,7 @@ def run_variant(browser, name: str, *, seconds: float, throttle: float, viewport
         stream = SceneStream(server, world, style=style)
         with MovingArm(world, stream):
             context = browser.new_context(viewport={"width": viewport[0], "height": viewport[1]})
-            if name == "participant":  # as the relay serves the page: the reporter first in its head
+            if name.split("+")[0] == "participant":  # as the relay serves the page: the reporter first
                 context.add_init_script(REPORTER.read_text())
             context.add_init_script(PROBE.replace("__ATTRS__", json.dumps(attrs)))
             page = context.new_page()

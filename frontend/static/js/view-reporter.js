@@ -15,7 +15,7 @@
 //
 // Where WebGL runs in software (SwiftShader, llvmpipe: no GPU, or none the browser will use),
 // the view is made cheaper to draw before viser creates its context (the second part, below):
-// a frame of the task scene at full size with antialiasing took ~150 ms of rasterising there
+// a frame of the task scene at full size with antialiasing took ~400 ms of rasterising there
 // (docs/design.md section 3.1, README "bench client"). That runs in every tab, the
 // experimenter's included.
 (() => {
@@ -86,12 +86,11 @@
   window.addEventListener("blur", () => post({ key: { type: "blur" } }));
 })();
 
-// A software renderer rasterises every pixel, every sample and every copy on the CPUs the page's
-// input also needs. Measured side by side here (python -m bench.view_render, the task scene
-// without shadows or environment map): no antialiasing 2.0 -> 5.4 frames/s, no preserved drawing
-// buffer (viser keeps it for screenshots, which a participant's view never takes) 5.9 -> 6.6, half
-// the device pixels per CSS pixel (viser's own `fixedDpr` URL setting, read when its bundle
-// starts) 6.6 -> 9.3, with the simplified meshes 10.6 -> 17. A GPU is left as it is.
+// A software renderer rasterises every pixel and every antialiasing sample on the CPUs the page's
+// input also needs. Measured side by side here (python -m bench.view_render, medians of 3, load
+// 5 on 2 cores; the task scene without shadows or environment map): 2.6 frames/s, without
+// antialiasing 7.5, and half the device pixels per CSS pixel (viser's own `fixedDpr` URL setting,
+// read when its bundle starts) 9.7; with the simplified meshes 18.7. A GPU is left as it is.
 (() => {
   "use strict";
   const SOFTWARE_RENDERER = /swiftshader|llvmpipe|softpipe|software|basic render/i;
@@ -121,7 +120,7 @@
   const getContext = HTMLCanvasElement.prototype.getContext;
   HTMLCanvasElement.prototype.getContext = function (kind, attrs) {
     if (kind === "webgl2" || kind === "webgl") {
-      attrs = { ...(attrs || {}), antialias: false, preserveDrawingBuffer: false };
+      attrs = { ...(attrs || {}), antialias: false };
     }
     return getContext.call(this, kind, attrs);
   };

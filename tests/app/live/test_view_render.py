@@ -2,9 +2,8 @@
 
 The task scene through the relay, with the view reporter first in viser's page as the
 app serves it, in Debian's chromium (headless: SwiftShader), the arm moving: the view
-asks for a context without antialiasing or a preserved drawing buffer, at half the
-pixels, and renders well above what viser's default drew here (0.3-0.6 frames/s;
-about 16 frames/s with the participant's view on this 2-core machine at load 4, README
+asks for a context without antialiasing, at half the pixels, and renders well above what viser's default drew here (0.3-0.6 frames/s;
+about 14 to 19 frames/s with the participant's view on this 2-core machine at load 2 to 6, README
 "bench client"). The floor, 4 frames/s, holds on a loaded machine and fails if the
 shadows, the environment map or the full-size antialiased canvas come back (each alone
 kept the view under 2.1 frames/s).
@@ -76,7 +75,7 @@ def test_the_participants_view_renders_above_a_floor_in_software_webgl():
         server.stop()
     assert "SwiftShader" in renderer, renderer  # what this test is about
     assert canvas is not None
-    assert canvas["attrs"]["antialias"] is False and canvas["attrs"]["preserveDrawingBuffer"] is False
+    assert canvas["attrs"]["antialias"] is False
     assert "fixedDpr=0.5" in canvas["search"]
     assert canvas["width"] == pytest.approx(0.5 * canvas["css"], abs=2)  # half the pixels
     fps = frames / ((t1 - t0) / 1000)
