@@ -9,7 +9,7 @@
 // tells the page what it draws (view-reporter.js, which the relay puts into viser's page):
 // frames and their WebGL draw calls. An empty or loading viser scene draws a few calls
 // (grid, background); the task scene draws dozens (the robot's links, the table, the cup,
-// about 180 here): a frame with at least SCENE_MIN_DRAWS calls shows the scene. Keys typed
+// about 45 here): a frame with at least SCENE_MIN_DRAWS calls shows the scene. Keys typed
 // while the view has the focus are handed to the page's keyboard.
 
 import { h } from "./dom.js";
