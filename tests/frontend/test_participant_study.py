@@ -27,6 +27,7 @@ REVEALING = re.compile(r"\b(noah|noah_loss|ae|ae_loss|scl|NOAH|AE \(Loss\)|SCL|a
 BLIND_WORDS = {"scl", "ae", "ae_loss", "aeloss", "noah", "noah_loss", "noahloss", "hypernetwork", "autoencoder",
                "linear", "loss", "variant", "map"}
 STICK = (0.6, -0.6)  # raw Gamepad API axes: right and UP (the API reports up as negative)
+START_TO_FRAME_S = 0.5  # issue 14: from Start to the first rendered frame of the second trial
 EXPECTED = 0.6 * ((0.6 * 2 ** 0.5 - 0.15) / 0.85) / (0.6 * 2 ** 0.5)  # after the radial deadzone (0.15)
 
 
@@ -113,7 +114,20 @@ def test_a_whole_short_study_in_the_browser(server, browser, axe, artifacts):
     # what the trial screen showed, noted in the page as it changed (a 4-second trial can be over
     # before a test on a loaded machine looks): the mode, the view's frame, the subtasks list
     ctx.add_init_script("""
-        window.__seen = {modes: [], views: [], trialScreens: 0};
+        window.__seen = {modes: [], views: [], trialScreens: 0, starts: [], sceneFrames: []};
+        // Start clicks and the view's scene frames (as the view reports them: its frame times put
+        // on this page's clock through the report's own time), for Start to first frame
+        if (window === window.top) {
+            document.addEventListener('click', (e) => {
+                if (e.target.closest && e.target.closest('#start-trial')) window.__seen.starts.push(performance.now());
+            }, true);
+            window.addEventListener('message', (e) => {
+                const d = e.data;
+                if (!d || d.source !== 'teleop-study-view' || !Array.isArray(d.frames)) return;
+                const shift = performance.now() - d.now;
+                for (const [t, draws] of d.frames) if (draws >= 20) window.__seen.sceneFrames.push(t + shift);
+            });
+        }
         document.addEventListener('DOMContentLoaded', () => new MutationObserver(() => {
             const seen = window.__seen;
             const mode = document.querySelector('#mode-box:not([hidden]) #mode-now');
@@ -229,6 +243,12 @@ def test_a_whole_short_study_in_the_browser(server, browser, axe, artifacts):
     assert any(m.startswith("translate") for m in seen_trial["modes"]), seen_trial  # the mode, under mode switching
     assert all(m.startswith(("translate", "rotate")) for m in seen_trial["modes"])
     assert len(audit.view_sockets) == 1, audit.view_sockets  # the scene was sent once, not per trial
+    # Start to the first rendered frame of the second trial: the view is kept and renders in
+    # software WebGL, cheaply (app/sim/viewer/style.py, view-reporter.js; README "bench client")
+    second = seen_trial["starts"][1]
+    first_frame_s = (min(t for t in seen_trial["sceneFrames"] if t >= second) - second) / 1000
+    print(f"Start to first frame, trial 2: {first_frame_s:.2f} s")
+    assert first_frame_s <= START_TO_FRAME_S, first_frame_s
     # the view, from the other loopback name of the server (another site: its own renderer process)
     assert [v for v in seen_trial["views"] if re.fullmatch(r"http://localhost:\d+/viser/[0-9a-f]{32}/", v or "")], seen_trial
     seen = dash.evaluate("window.__seen")
