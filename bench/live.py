@@ -65,7 +65,8 @@ async def _drive(url: str, admin: AdminAPI, loads: list[PageLoad], warmup_s: flo
             stop = asyncio.Event()
             senders = [asyncio.create_task(p.run(stop)) for p in pages]
             await asyncio.wait_for(asyncio.gather(*(load.replay_done.wait() for load in loads)), 60.0)
-            await asyncio.sleep(warmup_s)
+            await asyncio.to_thread(admin.live)  # the server asks each worker for its statistics now:
+            await asyncio.sleep(max(warmup_s, 1.5))  # the first poll below finds them (a copy <= 1 s old)
             first, t0 = await asyncio.to_thread(admin.live), time.monotonic()
             polls = [first]
             while (left := t0 + seconds - time.monotonic()) > 0:
@@ -84,7 +85,8 @@ def _session_results(loads: list[PageLoad], drive: dict[str, Any]) -> list[dict[
     by_poll = [{s["participant_id"]: s for s in poll["sessions"]} for poll in polls]
     out = []
     for load in loads:
-        seen = [p[load.participant_id] for p in by_poll if load.participant_id in p]
+        seen = [p[load.participant_id] for p in by_poll
+                if load.participant_id in p and "ticks" in p[load.participant_id]["stats"]]
         first, last = seen[0]["stats"], seen[-1]["stats"]
         ticks = last["ticks"] - first["ticks"]
         missed = last["missed"] - first["missed"]

@@ -48,7 +48,10 @@ def test_a_malformed_folder_is_one_line_and_status_2(folder, tmp_path):
     for name in ("trials", "questionnaire"):
         (bad / f"{name}.csv").write_text((folder / f"{name}.csv").read_text())
     text = (bad / "questionnaire.csv").read_text().splitlines()
-    text[3] = text[3].rsplit(",", 1)[0] + ",lots"
+    value = text[0].split(",").index("value")  # the cells here hold no commas
+    cells = text[3].split(",")
+    cells[value] = "lots"
+    text[3] = ",".join(cells)
     (bad / "questionnaire.csv").write_text("\n".join(text) + "\n")
     done = subprocess.run([sys.executable, "-m", "app.cli.main", "analyze", "--csv", str(bad),
                            "--out", str(tmp_path / "o")], capture_output=True, text=True)
