@@ -189,6 +189,17 @@ def admin_context(browser, server: ServerProcess):
     return context
 
 
+def confirm_action(page, action: str) -> str:
+    """Answer the page's question before a destructive action with the button ``action``;
+    returns the question. The safe choice must have had the focus."""
+    dialog = page.locator("dialog.confirm[open]")
+    dialog.wait_for()
+    assert page.evaluate("document.activeElement.dataset.choice") == "cancel"
+    question = dialog.locator("p").inner_text()
+    dialog.get_by_role("button", name=action).click()
+    return question
+
+
 def run_axe(page, axe_source: str, name: str) -> list[dict]:
     """axe-core on the page's own document (the 3-D view's frame is viser's client, outside this
     project); returns the serious and critical violations."""

@@ -11,7 +11,7 @@ from app import storage
 from app.db import Database
 from tests.app.faults.conftest import protocol_file, wait_for
 from tests.app.server.conftest import ServerProcess
-from tests.frontend.conftest import admin_context, enrol, open_first_trial, participant_context
+from tests.frontend.conftest import admin_context, confirm_action, enrol, open_first_trial, participant_context
 
 pytestmark = pytest.mark.slow
 
@@ -24,23 +24,23 @@ def test_the_experimenter_closes_a_participants_session_and_the_recording_sessio
         enrolled = enrol(server)
         page = open_first_trial(participant, enrolled["link"])
         dashboard = lab.new_page()
-        dialogs: list[str] = []
-        dashboard.on("dialog", lambda d: (dialogs.append(d.message), d.accept()))
         dashboard.goto(server.url + "/admin/live")
         close = dashboard.get_by_role("button", name=f"Close session ({enrolled['code']})")
         close.wait_for()
         dashboard.screenshot(path=str(artifacts / "50-live-session-close-button.png"))
         close.click()
+        question = confirm_action(dashboard, "Close the session")
         page.wait_for_selector("#start-trial", timeout=30_000)  # the trial ended; it is offered again
         wait_for(lambda: httpx.get(server.url + "/api/health").json()["live_sessions"] == 1, 30,
                  "the page reconnected to a new session")
-        assert "offered again" in dialogs[0]
+        assert "offered again" in question
 
         dashboard.route("**/viser/**", lambda route: route.abort())  # software WebGL is slow: no view
         dashboard.goto(server.url + "/admin/demonstrations")
         dashboard.click("#open-session")
         dashboard.wait_for_selector("#connection.open")
         dashboard.click("#close-session")
+        confirm_action(dashboard, "Close the session")
         dashboard.wait_for_selector("#open-session", state="visible")  # the page starts afresh
         assert dashboard.locator("#session").is_hidden()
         assert server.admin().get("/api/admin/demos").json()["session"] is None

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import pytest
 
-from tests.frontend.conftest import admin_context, enrol, participant_context, run_axe
+from tests.frontend.conftest import admin_context, confirm_action, enrol, participant_context, run_axe
 
 pytestmark = pytest.mark.slow
 
@@ -21,14 +21,16 @@ def test_a_new_link_from_the_participants_page(server, browser, axe, artifacts):
         old.wait_for_selector("#consent-box")
 
         page = lab.new_page()
-        dialogs: list[str] = []
-        page.on("dialog", lambda d: (dialogs.append(d.message), d.accept()))
         page.goto(f"{server.url}/admin/participants/{enrolled['id']}")
         page.get_by_role("button", name="Issue a new link").click()
+        page.keyboard.press("Escape")  # the safe choice: nothing happens
+        assert page.locator("#reissued").count() == 0
+        page.get_by_role("button", name="Issue a new link").click()
+        question = confirm_action(page, "Issue a new link")
         page.wait_for_selector("#reissued #participant-qr")
         link = page.input_value("#participant-link")
         assert link.startswith(server.url + "/p/") and link != enrolled["link"]
-        assert "stops working at once" in dialogs[0]
+        assert "stops working at once" in question
         page.screenshot(path=str(artifacts / "51-new-link.png"), full_page=True)
         assert not run_axe(page, axe, "participant page with a new link")
 

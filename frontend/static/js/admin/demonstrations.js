@@ -12,6 +12,7 @@ import { SUBTASKS, connectionLine, subtaskList } from "../live-widgets.js";
 import { LiveView } from "../live-view.js";
 import { startInputPump } from "../input-pump.js";
 import { adminApi, startPage } from "./common.js";
+import { confirmAction } from "./confirm-dialog.js";
 import { MapsTraining } from "./maps-training.js";
 
 const MAX_RECORDING_S = 600; // the server's limit of one recording (app/services/demos.py)
@@ -98,7 +99,7 @@ class Recorder {
   async close() {
     const pending = this.page.pendingCount || 0;
     const lost = pending ? ` The ${pending} recording${pending === 1 ? "" : "s"} not saved will be lost.` : "";
-    if (!confirm(`Close the recording session?${lost}`)) return;
+    if (!(await confirmAction(`Close the recording session?${lost}`, { action: "Close the session" }))) return;
     try {
       await adminApi("POST", "/api/admin/demos/session/close");
     } catch (err) {
@@ -286,7 +287,7 @@ class DemonstrationsPage {
   }
 
   async discard() {
-    if (!confirm("Discard every recording that is not saved yet?")) return;
+    if (!(await confirmAction("Discard every recording that is not saved yet?", { action: "Discard them" }))) return;
     try {
       this.showPending(await adminApi("POST", "/api/admin/demos/record/discard"));
       announce("The pending recordings are discarded.");

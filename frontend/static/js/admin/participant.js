@@ -3,6 +3,7 @@
 
 import { h, replace, announce } from "../dom.js";
 import { adminApi, startPage, seconds, subtasksText, when, labelsOf } from "./common.js";
+import { confirmAction } from "./confirm-dialog.js";
 import { linkBox } from "./link-box.js";
 import { trialControls } from "./trial-control.js";
 
@@ -128,7 +129,8 @@ async function refresh() {
 
 document.getElementById("reissue-link").addEventListener("click", async () => {
   const code = participant ? participant.code : "this participant";
-  if (!confirm(`Issue a new link for ${code}? Their old link stops working at once.`)) return;
+  if (!(await confirmAction(`Issue a new link for ${code}? Their old link stops working at once.`,
+    { action: "Issue a new link" }))) return;
   const error = document.getElementById("link-error");
   error.textContent = "";
   try {
@@ -144,7 +146,8 @@ document.getElementById("reissue-link").addEventListener("click", async () => {
 
 document.getElementById("withdraw-form").addEventListener("submit", async (e) => {
   e.preventDefault();
-  if (!confirm(`Withdraw ${participant ? participant.code : "this participant"} from the study?`)) return;
+  if (!(await confirmAction(`Withdraw ${participant ? participant.code : "this participant"} from the study?`,
+    { action: "Withdraw" }))) return;
   const error = document.getElementById("withdraw-error");
   try {
     await adminApi("POST", `/api/admin/participants/${pid}/withdraw`, { reason: document.getElementById("withdraw-reason").value || null });

@@ -4,6 +4,7 @@
 
 import { h, announce } from "../dom.js";
 import { adminApi } from "./common.js";
+import { confirmAction } from "./confirm-dialog.js";
 
 const COMMANDS = [
   ["start", "Start trial", "", (s) => s.kind === "trial" && !s.running],
@@ -18,6 +19,7 @@ const CONFIRM = {
   close: (code) => `Close the live session of ${code}? Its worker stops; a running trial ends and is `
     + "offered again. Their page starts a new session when it comes back.",
 };
+const CONFIRM_ACTION = { abort: "Abort the trial", close: "Close the session" };
 
 /** {element, update(session)} for participant `id` (`code` names them in messages). */
 export function trialControls(id, code, onDone = () => {}) {
@@ -25,7 +27,7 @@ export function trialControls(id, code, onDone = () => {}) {
   const element = h("div", { class: "row-actions" }, COMMANDS.map(([cmd, label, cls]) => {
     const b = h("button", { type: "button", class: cls || null, "aria-label": `${label} (${code})`, hidden: true }, label);
     b.addEventListener("click", async () => {
-      if (CONFIRM[cmd] && !confirm(CONFIRM[cmd](code))) return;
+      if (CONFIRM[cmd] && !(await confirmAction(CONFIRM[cmd](code), { action: CONFIRM_ACTION[cmd] }))) return;
       b.disabled = true;
       try {
         if (cmd === "start") await adminApi("POST", `/api/admin/participants/${id}/start-trial`);
