@@ -11,6 +11,8 @@ from analysis.errors import ConfigError
 CORRECTIONS = ("bonferroni", "holm", "sidak", "holm-sidak", "simes-hochberg", "hommel", "fdr_bh",
                "fdr_by", "none")
 PAIRED_POSTHOCS = ("wilcoxon", "conover")
+#: corrections of Dunn's pairs reported beside the chosen one, in the report and the JSON
+DUNN_ALSO_REPORTED = ("none", "bonferroni", "holm")
 
 
 @dataclass(frozen=True)
@@ -18,13 +20,15 @@ class StatsConfig:
     """Options of the tests, checked once here.
 
     alpha: significance level of every test and pair.
-    correction: correction of Dunn's pairs (the paper's analysis).
+    correction: correction of Dunn's pairs (the paper's analysis). ``none`` by default: the
+        paper names no correction, and scikit-posthocs applies none unless asked; the
+        pairs' p-values under :data:`DUNN_ALSO_REPORTED` are given beside it.
     paired_posthoc: ``wilcoxon`` (signed-rank per pair) or ``conover`` (Conover-Friedman).
     paired_correction: correction of the paired post-hoc tests.
     """
 
     alpha: float = 0.05
-    correction: str = "bonferroni"
+    correction: str = "none"
     paired_posthoc: str = "wilcoxon"
     paired_correction: str = "holm"
 
@@ -40,4 +44,4 @@ class StatsConfig:
                               f"{' or '.join(PAIRED_POSTHOCS)}")
 
 
-__all__ = ["CORRECTIONS", "PAIRED_POSTHOCS", "StatsConfig"]
+__all__ = ["CORRECTIONS", "DUNN_ALSO_REPORTED", "PAIRED_POSTHOCS", "StatsConfig"]

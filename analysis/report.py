@@ -16,7 +16,7 @@ from pathlib import Path
 
 from matplotlib.figure import Figure
 
-from analysis.config import StatsConfig
+from analysis.config import DUNN_ALSO_REPORTED, StatsConfig
 from analysis.errors import OutputError
 from analysis.figures_study import figure_png, save_figures, study_figures
 from analysis.labels import condition_label
@@ -90,7 +90,24 @@ def _measures_section(a: StudyAnalysis) -> str:
             f"<b>{escape(a.config.paired_correction)}</b>. nasa_tlx is the raw TLX (mean of six "
             "items, lower is better); Likert 1-7, higher is better; subtasks is the mean number "
             "of subtasks per test trial (0-3). Each measure is tested on its own (no correction "
-            "across measures, as in the paper).</p>" + _table(header, rows))
+            "across measures, as in the paper).</p>" + _table(header, rows) + _dunn_corrections(a))
+
+
+def _dunn_corrections(a: StudyAnalysis) -> str:
+    """Dunn's significant pairs (with their p-values) under each reported correction."""
+    def cell(test: TestResult | None, correction: str) -> str:
+        if test is None or not test.pairs:
+            return "–"
+        found = [f"{escape(p.a)}–{escape(p.b)} ({_f(p.p_by_correction.get(correction), 3)})"
+                 for p in test.pairs if (p.a, p.b) in test.significant_pairs_under(correction)]
+        return "<br>".join(found) or "none"
+
+    names = {"none": "uncorrected"}
+    header = ["measure", *(f"Dunn pairs p &lt; {a.config.alpha:g}, {names.get(c, c)}" for c in DUNN_ALSO_REPORTED)]
+    rows = [[escape(m), *(cell(a.test("paper", m), c) for c in DUNN_ALSO_REPORTED)] for m in a.measures]
+    return ("<p>Dunn's pairs under each correction (p-values in brackets): the paper names no "
+            "correction, so the uncorrected pairs are its reading; Bonferroni and Holm show which "
+            "pairs survive a correction for the pairs.</p>" + _table(header, rows))
 
 
 def _success_section(a: StudyAnalysis) -> str:

@@ -1,8 +1,10 @@
 """Rank tests across the mappings: the paper's, and the ones that fit a within-subjects design.
 
 - The paper's: Kruskal-Wallis, then Dunn's test (:func:`scikit_posthocs.posthoc_dunn`)
-  with a correction for the pairs (Bonferroni by default: the brief's reading
-  of the paper, whose text was not at hand to confirm it).
+  without a correction by default: the paper names none (and scikit-posthocs applies
+  none unless asked). The pairs' p-values under Bonferroni and Holm are kept beside
+  the chosen correction's (``PairResult.p_by_correction``), since the paper's
+  significant pairs may not survive a correction.
 - Every participant used every mapping, so the ratings are paired: the
   Friedman test, then paired post-hoc tests: Wilcoxon signed-rank with Holm's
   correction (default) or Conover's test on the Friedman ranks
@@ -31,19 +33,25 @@ import scikit_posthocs as sp
 from scipy import stats as st
 
 from analysis.effect_sizes import epsilon_squared, kendalls_w, paired_rank_biserial, rank_biserial
-from analysis.config import StatsConfig
+from analysis.config import DUNN_ALSO_REPORTED, StatsConfig
 
 @dataclass(frozen=True)
 class PairResult:
-    """One pair of conditions: its (corrected) p-value and effect size (positive: a higher)."""
+    """One pair of conditions: its p-value under the test's correction, its effect size
+    (positive: a higher) and, for Dunn's pairs, its p-value under each correction of
+    :data:`analysis.config.DUNN_ALSO_REPORTED` (by name: ``none``, ``bonferroni``, ...)."""
 
     a: str
     b: str
     p_value: float | None
     effect_size: float | None = None
+    p_by_correction: dict[str, float | None] = field(default_factory=dict)
 
     def to_dict(self) -> dict:
-        return {"a": self.a, "b": self.b, "p_value": self.p_value, "effect_size": self.effect_size}
+        out = {"a": self.a, "b": self.b, "p_value": self.p_value, "effect_size": self.effect_size}
+        if self.p_by_correction:
+            out["p_by_correction"] = dict(self.p_by_correction)
+        return out
 
 
 @dataclass(frozen=True)
@@ -87,6 +95,11 @@ class TestResult:
         """The pairs whose corrected p-value is below alpha."""
         return [(p.a, p.b) for p in self.pairs if p.p_value is not None and p.p_value < self.alpha]
 
+    def significant_pairs_under(self, correction: str) -> list[tuple[str, str]]:
+        """The pairs whose p-value under ``correction`` (one of ``p_by_correction``) is below alpha."""
+        return [(p.a, p.b) for p in self.pairs
+                if (q := p.p_by_correction.get(correction)) is not None and q < self.alpha]
+
     def to_dict(self) -> dict:
         return {"id": self.id, "family": self.family, "measure": self.measure, "test": self.test,
                 "groups": list(self.groups), "n": self.n, "statistic": self.statistic,
@@ -94,7 +107,12 @@ class TestResult:
                 "significant": self.significant, "effect_size": self.effect_size,
                 "posthoc": self.posthoc, "correction": self.correction,
                 "pair_effect": self.pair_effect, "pairs": [p.to_dict() for p in self.pairs],
-                "significant_pairs": [list(p) for p in self.significant_pairs], "note": self.note}
+                "significant_pairs": [list(p) for p in self.significant_pairs],
+                **({"significant_pairs_by_correction": {
+                    c: [list(p) for p in self.significant_pairs_under(c)]
+                    for c in self.pairs[0].p_by_correction}} if self.pairs and self.pairs[0].p_by_correction
+                   else {}),
+                "note": self.note}
 
 
 def _p_adjust(correction: str) -> str | None:
@@ -135,9 +153,11 @@ def kruskal_dunn(table: pd.DataFrame, measure: str, config: StatsConfig) -> Test
         h, p = st.kruskal(*groups.values())
         long = pd.DataFrame({"value": values,
                              "condition": np.repeat(list(groups), [v.size for v in groups.values()])})
-        matrix = sp.posthoc_dunn(long, val_col="value", group_col="condition",
-                                 p_adjust=_p_adjust(config.correction))
-    pairs = tuple(PairResult(a, b, _num(matrix.loc[a, b]), rank_biserial(groups[a], groups[b]))
+        matrices = {c: sp.posthoc_dunn(long, val_col="value", group_col="condition", p_adjust=_p_adjust(c))
+                    for c in dict.fromkeys((config.correction, *DUNN_ALSO_REPORTED))}
+    pairs = tuple(PairResult(a, b, _num(matrices[config.correction].loc[a, b]),
+                             rank_biserial(groups[a], groups[b]),
+                             {c: _num(m.loc[a, b]) for c, m in matrices.items()})
                   for a, b in combinations(groups, 2))
     return TestResult(**base, statistic=_num(h), p_value=_num(p), df=len(groups) - 1,
                       effect_size={"name": "epsilon_squared", "value": epsilon_squared(h, n)},

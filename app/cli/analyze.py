@@ -21,8 +21,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", required=True, metavar="DIR", help="folder for report.html and figures")
     p.add_argument("--json", metavar="OUT", help="also write every test and table as JSON to OUT")
     p.add_argument("--study", metavar="NAME", help="study name (with --db, when there are several)")
-    p.add_argument("--correction", default="bonferroni", choices=CORRECTIONS,
-                   help="correction of Dunn's pairs (default bonferroni, the paper's)")
+    p.add_argument("--correction", default="none", choices=CORRECTIONS,
+                   help="correction of Dunn's pairs (default none: the paper names no correction, "
+                        "so none is the faithful reading); the pairs under none, bonferroni and "
+                        "holm are reported beside it either way")
     p.add_argument("--paired-posthoc", default="wilcoxon", choices=PAIRED_POSTHOCS,
                    help="post-hoc test after Friedman (default wilcoxon signed-rank)")
     p.add_argument("--paired-correction", default="holm", choices=CORRECTIONS,

@@ -128,9 +128,31 @@ def test_json_lists_every_test_with_its_pairs(effect_folder):
     out = analyse(load_csv(effect_folder)).to_dict()
     tests = {t["id"]: t for t in out["tests"]}
     dunn = tests["paper.kruskal_wallis.nasa_tlx"]
-    assert dunn["correction"] == "bonferroni" and dunn["posthoc"] == "dunn"
+    assert dunn["correction"] == "none" and dunn["posthoc"] == "dunn"  # the paper names no correction
     assert {"statistic", "p_value", "significant_pairs", "pairs"} <= set(dunn)
     assert tests["within.friedman.nasa_tlx"]["correction"] == "holm"
     assert all(p["p_value"] < 0.05 for t in out["tests"] for p in t["pairs"]
                if [p["a"], p["b"]] in t["significant_pairs"])
     assert out["design"]["within_subjects"] and out["design"]["recommended_family"] == "within"
+
+
+def test_dunn_is_uncorrected_by_default_with_bonferroni_and_holm_beside_it(effect_folder):
+    """The paper-faithful default is Dunn without correction; every pair also carries its
+    Bonferroni and Holm p-values, equal to scikit-posthocs' own, in the result and the JSON."""
+    assert StatsConfig().correction == "none"
+    table = wide(ratings(load_csv(effect_folder)), "likert.precise")
+    result = kruskal_dunn(table, "likert.precise", StatsConfig())
+    assert result.correction == "none"
+    long = table.melt(var_name="condition", value_name="value").dropna()
+    for correction in ("none", "bonferroni", "holm"):
+        direct = sp.posthoc_dunn(long, val_col="value", group_col="condition",
+                                 p_adjust=None if correction == "none" else correction)
+        for pair in result.pairs:
+            assert pair.p_by_correction[correction] == pytest.approx(direct.loc[pair.a, pair.b])
+    for pair in result.pairs:
+        ps = pair.p_by_correction
+        assert pair.p_value == ps["none"] <= ps["holm"] <= ps["bonferroni"]
+    as_json = result.to_dict()
+    assert set(as_json["significant_pairs_by_correction"]) == {"none", "bonferroni", "holm"}
+    assert as_json["significant_pairs_by_correction"]["none"] == as_json["significant_pairs"]
+    assert set(as_json["pairs"][0]["p_by_correction"]) == {"none", "bonferroni", "holm"}

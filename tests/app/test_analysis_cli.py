@@ -28,6 +28,25 @@ def test_help_lists_the_commands():
         assert helped.returncode == 0 and "--out" in helped.stdout
 
 
+
+def test_analyze_defaults_to_dunn_without_correction_and_says_why(folder, tmp_path):
+    """The paper names no correction for Dunn's test: the help says so, the default is none,
+    and the report and JSON give the Bonferroni and Holm pairs beside it."""
+    helped = subprocess.run([sys.executable, "-m", "app.cli.main", "analyze", "--help"],
+                            capture_output=True, text=True)
+    assert "default none: the paper names no correction" in " ".join(helped.stdout.split())
+    out = tmp_path / "report"
+    assert main(["analyze", "--csv", str(folder), "--out", str(out), "--json", str(tmp_path / "r.json")]) == 0
+    result = json.loads((tmp_path / "r.json").read_text())
+    assert result["config"]["dunn_correction"] == "none"
+    dunn = next(t for t in result["tests"] if t["id"] == "paper.kruskal_wallis.nasa_tlx")
+    assert dunn["correction"] == "none"
+    assert set(dunn["significant_pairs_by_correction"]) == {"none", "bonferroni", "holm"}
+    html = (out / "report.html").read_text()
+    for label in ("uncorrected", "bonferroni", "holm"):
+        assert f"Dunn pairs p &lt; 0.05, {label}" in html
+
+
 def test_analyze_a_csv_folder(folder, tmp_path, capsys):
     out = tmp_path / "report"
     assert main(["analyze", "--csv", str(folder), "--out", str(out), "--json",
