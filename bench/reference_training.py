@@ -14,8 +14,9 @@ import torch
 from torch import nn
 from torch.utils.data import DataLoader, TensorDataset
 
-from models.variants.ae import HIDDEN
-from models.variants.base import ENCODER_HIDDEN
+from models.variants.ae import AutoencoderSizes
+
+ENCODER_HIDDEN, HIDDEN = AutoencoderSizes().encoder_hidden, AutoencoderSizes().hidden
 
 
 def _mlp(sizes: list[int]) -> nn.Sequential:

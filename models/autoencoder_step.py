@@ -18,8 +18,8 @@ from typing import Mapping
 
 import torch
 
-from models.variants.ae import LAYERS, AutoencoderMap
-from models.variants.base import ENCODER_LAYERS, Variant
+from models.variants.ae import AutoencoderMap
+from models.variants.base import Variant
 
 
 class _TanhMLP:
@@ -98,8 +98,8 @@ class AutoencoderStep:
         (K B, 1), for batches of b tuples (an epoch has at most two batch sizes)."""
         if b not in self._by_rows:
             enc_rows = 2 * b if self.variant.odd_loss else b
-            encoder = _TanhMLP(self.params, "enc.", ENCODER_LAYERS, enc_rows)
-            decoder = _TanhMLP(self.params, "dec.", LAYERS, self.copies * b)
+            encoder = _TanhMLP(self.params, "enc.", self.variant.sizes.encoder_layers, enc_rows)
+            decoder = _TanhMLP(self.params, "dec.", self.variant.sizes.layers, self.copies * b)
             encoder.inputs.zero_()  # the (x, 0) rows keep their zero velocity
             targets = torch.zeros_like(decoder.activations[-1])
             # d loss / d f = weight * (f - target): 0.5 ||.||^2 for the reconstruction,

@@ -1,4 +1,5 @@
-"""Demonstration data: loading, k-sample finite differences, splits and normalisation.
+"""Demonstration data: loading, k-sample finite differences, splits and preprocessing
+(:mod:`models.preprocessing`).
 
 Two sources, both read where they lie:
 
@@ -22,6 +23,10 @@ from pathlib import Path
 import numpy as np
 
 from models.errors import DataError
+from models.preprocessing import Normalisation, Preprocessing
+
+__all__ = ["Demonstrations", "Normalisation", "Preprocessing", "TupleSplits", "load_demonstrations",
+           "list_tasks", "prepare_tuples", "finite_differences", "fingerprint_arrays"]
 
 SPLIT_FRACTIONS = (0.90, 0.05, 0.05)  # train, validation, test of each demonstration
 
@@ -41,28 +46,11 @@ class Demonstrations:
     def state_dim(self) -> int:
         return int(self.trajectories[0].shape[1])
 
-
-@dataclass(frozen=True)
-class Normalisation:
-    """x_n = (x - x_mean) / x_std; xdot_n = xdot / xdot_scale (no shift, so that
-    zero velocity stays zero and oddness is preserved). All (dim,) float64."""
-
-    x_mean: np.ndarray
-    x_std: np.ndarray
-    xdot_scale: np.ndarray
-
-    @classmethod
-    def fit(cls, x: np.ndarray, xdot: np.ndarray) -> "Normalisation":
-        std = x.std(0)
-        rms = np.sqrt((xdot ** 2).mean(0))
-        return cls(x.mean(0), np.where(std > 1e-12, std, 1.0), np.where(rms > 1e-12, rms, 1.0))
-
-    def to_json(self) -> dict:
-        return {k: getattr(self, k).tolist() for k in ("x_mean", "x_std", "xdot_scale")}
-
-    @classmethod
-    def from_json(cls, d: dict) -> "Normalisation":
-        return cls(*(np.asarray(d[k], dtype=np.float64) for k in ("x_mean", "x_std", "xdot_scale")))
+    @property
+    def position_columns(self) -> tuple[int, ...]:
+        """Columns holding a position in space: px, py, pz of pose data (a ``.npy`` array
+        with 7 columns, position then quaternion, as RoboTasks9); none for joint states."""
+        return (0, 1, 2) if self.state_keys is None and self.state_dim == 7 else ()
 
 
 @dataclass(frozen=True)
@@ -77,11 +65,14 @@ class TupleSplits:
     test: tuple[np.ndarray, np.ndarray]
     normalisation: Normalisation = field(repr=False)
     split_seed: int = 0
+    preprocessing: Preprocessing = Preprocessing()
 
     @property
     def fingerprint(self) -> str:
-        """Identifies the data and its preparation (file contents, k, split seed)."""
-        return f"{self.demos.fingerprint}-k{self.k}-s{self.split_seed}"
+        """Identifies the data and its preparation (file contents, k, split seed and a
+        preprocessing other than the default, which adds nothing: older maps still match)."""
+        tag = self.preprocessing.tag
+        return f"{self.demos.fingerprint}-k{self.k}-s{self.split_seed}" + (f"-{tag}" if tag else "")
 
 
 def load_demonstrations(path: str | Path, task: str | None = None,
@@ -179,9 +170,10 @@ def finite_differences(traj: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray
     return traj[:-k], traj[k:] - traj[:-k]
 
 
-def prepare_tuples(demos: Demonstrations, k: int = 3, split_seed: int = 0) -> TupleSplits:
+def prepare_tuples(demos: Demonstrations, k: int = 3, split_seed: int = 0,
+                   preprocessing: Preprocessing = Preprocessing()) -> TupleSplits:
     """Difference every demonstration, split each one's tuples 90/5/5 at random
-    (seeded, the same for every model seed) and fit the normalisation on train."""
+    (seeded, the same for every model seed) and fit the ``preprocessing`` on train."""
     if k < 1:
         raise DataError(f"k must be at least 1, got {k}")
     rng = np.random.default_rng(split_seed)
@@ -200,5 +192,6 @@ def prepare_tuples(demos: Demonstrations, k: int = 3, split_seed: int = 0) -> Tu
             parts[name].append((x[np.sort(idx)], xdot[np.sort(idx)]))
     stacked = {name: (np.concatenate([p[0] for p in ps]), np.concatenate([p[1] for p in ps]))
                for name, ps in parts.items()}
-    norm = Normalisation.fit(*stacked["train"])
-    return TupleSplits(demos, k, stacked["train"], stacked["validation"], stacked["test"], norm, split_seed)
+    norm = preprocessing.fit(*stacked["train"], demos.position_columns, where=demos.source)
+    return TupleSplits(demos, k, stacked["train"], stacked["validation"], stacked["test"], norm, split_seed,
+                       preprocessing)

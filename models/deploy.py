@@ -3,9 +3,12 @@ NumPy deployment form that the live controller calls at 60 Hz.
 
 ``load_member`` reads a map folder back as a trained member (the experiments' cache).
 
-``map.json`` holds the variant, dimensions, data fingerprint and source, k and
-the demonstration's sample period, epochs, seed, validation and test MSE, the
-normalisation, the stick calibration and the package version.
+``map.json`` holds the variant, its network sizes, dimensions, data fingerprint and
+source, k and the demonstration's sample period, epochs, seed, validation and test MSE,
+the preprocessing choice and the normalisation it fitted (in data units), the stick
+calibration and the package version. A file without ``sizes`` or ``preprocessing``
+(written before they were recorded) loads with the variant's legacy sizes and the
+``standard`` preprocessing at position scale 1, which is what such maps were trained with.
 """
 
 from __future__ import annotations
@@ -20,9 +23,11 @@ from safetensors import SafetensorError
 from safetensors.numpy import load_file, save_file
 
 from models.data import Normalisation, TupleSplits
-from models.errors import InputError, MapFileError
+from models.errors import DataError, InputError, MapFileError
 from models.layers import NUMPY_OPS
-from models.registry import make_variant
+from models.preprocessing import Preprocessing
+from models.registry import make_variant, recorded_sizes
+from models.sizes import Sizes, SizesError
 from models.training import TrainConfig, TrainedMember
 from models.variants.base import Variant
 
@@ -46,7 +51,10 @@ class DeployedMap:
     units per k samples (``seconds_per_step`` converts to per second), a in the
     map's latent units (``latent_from_stick`` maps a stick in [-1, 1] to it).
     ``dtype``: float32 (default) halves the memory traffic of a call in the live
-    loop; float64 suits finite-difference analysis.
+    loop; float64 suits finite-difference analysis. The preprocessing the map was
+    trained with (``preprocessing``) is folded into its first layers and its output
+    scale, so it takes and gives data units either way; ``state_scale`` and
+    ``velocity_scale`` are the training units in data units.
     """
 
     def __init__(self, variant: Variant, params: dict[str, np.ndarray], meta: dict[str, Any],
@@ -54,6 +62,7 @@ class DeployedMap:
         self._v = variant
         self.dtype = np.dtype(dtype)
         self.meta = meta
+        self.preprocessing = Preprocessing.from_json(meta.get("preprocessing"))
         norm = Normalisation.from_json(meta["normalisation"])
         self._x_std, self._s = (np.asarray(v, dtype=self.dtype) for v in (norm.x_std, norm.xdot_scale))
         # rearranged in float64 (no member axis), then cast; Fortran order makes W.mT,
@@ -68,8 +77,11 @@ class DeployedMap:
             self._single(np.zeros(variant.state_dim, self.dtype), np.zeros(variant.action_dim, self.dtype))
 
     variant = property(lambda self: self._v.id, doc="variant id, e.g. 'noah'")
-    velocity_scale = property(lambda self: self._s, doc="(velocity_dim,) RMS of training xdot, data units")
-    state_scale = property(lambda self: self._x_std, doc="(state_dim,) std of training x, data units")
+    velocity_scale = property(lambda self: self._s, doc="(velocity_dim,) the decoder's output unit in data "
+                              "units: RMS of training xdot (standard), 1 / position scale or 1 (none)")
+    state_scale = property(lambda self: self._x_std, doc="(state_dim,) the training unit of x in data "
+                           "units: std of training x (standard), 1 / position scale or 1 (none)")
+    sizes = property(lambda self: self._v.sizes, doc="the network sizes (models.sizes)")
     k = property(lambda self: int(self.meta["data"]["k"]), doc="samples spanned by one xdot")
     state_dim = property(lambda self: self._v.state_dim)
     action_dim = property(lambda self: self._v.action_dim)
@@ -135,6 +147,7 @@ def map_metadata(member: TrainedMember) -> dict[str, Any]:
         "package_version": _package_version(),
         "variant": v.id,
         "state_dim": v.state_dim, "action_dim": v.action_dim, "velocity_dim": v.velocity_dim,
+        "sizes": v.sizes.to_json(),
         "decoder_parameters": v.decoder_param_count(),
         "data": {
             "source": splits.demos.source, "task": splits.demos.name,
@@ -147,7 +160,8 @@ def map_metadata(member: TrainedMember) -> dict[str, Any]:
         "training": {**member.config.to_json(), "seed": member.seed,
                      "train_seconds": round(member.train_seconds, 3)},
         "scores": {"validation_mse": member.validation_mse, "test_mse": member.test_mse,
-                   "units": "normalised velocity, mean over tuples and dimensions"},
+                   "units": splits.preprocessing.units()},
+        "preprocessing": splits.preprocessing.to_json(),
         "normalisation": splits.normalisation.to_json(),
         "stick_calibration": stick_calibration(v, member.params, *splits.train, splits.normalisation),
     }
@@ -176,10 +190,11 @@ def _stored_settings(config: TrainConfig) -> dict:
 
 
 def load_member(folder: str | Path, variant: str, splits: TupleSplits, seed: int,
-                config: TrainConfig) -> TrainedMember | None:
-    """The trained member saved in map folder ``folder`` if it is a ``variant`` map trained
-    on these tuples with these settings and seed; None if there is none, it differs or it
-    cannot be read (a cache then trains it again)."""
+                config: TrainConfig, sizes: Sizes | None = None) -> TrainedMember | None:
+    """The trained member saved in map folder ``folder`` if it is a ``variant`` map of these
+    ``sizes`` (None: the defaults) trained on these tuples (their preprocessing included)
+    with these settings and seed; None if there is none, it differs or it cannot be read
+    (a cache then trains it again)."""
     folder = Path(folder)
     try:
         meta = json.loads((folder / META_FILE).read_text())
@@ -191,12 +206,16 @@ def load_member(folder: str | Path, variant: str, splits: TupleSplits, seed: int
             return None
         params = load_file(str(folder / WEIGHTS_FILE))
         scores = meta["scores"]
-        v = make_variant(variant, meta["state_dim"], meta["action_dim"], meta["velocity_dim"])
+        stored = recorded_sizes(variant, meta.get("sizes"))
+        if stored != (sizes or stored.__class__()) or Preprocessing.from_json(
+                meta.get("preprocessing")) != splits.preprocessing:
+            return None
+        v = make_variant(variant, meta["state_dim"], meta["action_dim"], meta["velocity_dim"], stored)
         if set(params) != set(v.param_specs()):
             return None
         return TrainedMember(v, seed, params, splits, config, float(scores["validation_mse"]),
                              float(scores["test_mse"]), seconds)
-    except (OSError, ValueError, KeyError, TypeError, SafetensorError):  # missing, unreadable or foreign
+    except (OSError, ValueError, KeyError, TypeError, SafetensorError, DataError):  # missing, unreadable, foreign
         return None
 
 
@@ -218,7 +237,12 @@ def load_map(path: str | Path, dtype: type = np.float32) -> DeployedMap:
     missing = [k for k in required if not isinstance(meta, dict) or k not in meta]
     if missing:
         raise MapFileError(f"{meta_path} lacks the fields {missing}")
-    variant = make_variant(meta["variant"], meta["state_dim"], meta["action_dim"], meta["velocity_dim"])
+    try:
+        sizes = recorded_sizes(meta["variant"], meta.get("sizes"), where=str(meta_path))
+        Preprocessing.from_json(meta.get("preprocessing"), where=str(meta_path))
+    except (SizesError, DataError) as exc:
+        raise MapFileError(str(exc)) from exc
+    variant = make_variant(meta["variant"], meta["state_dim"], meta["action_dim"], meta["velocity_dim"], sizes)
     try:
         params = load_file(str(weights_path))
     except (SafetensorError, OSError, ValueError) as exc:
@@ -230,7 +254,7 @@ def load_map(path: str | Path, dtype: type = np.float32) -> DeployedMap:
     for name, spec in specs.items():
         if params[name].shape != spec.shape:
             raise MapFileError(f"{weights_path}: {name} has shape {params[name].shape}, "
-                               f"expected {spec.shape} for the dimensions in {META_FILE}")
+                               f"expected {spec.shape} for the dimensions and sizes in {META_FILE}")
         if not np.isfinite(params[name]).all():
             raise MapFileError(f"{weights_path}: {name} contains NaN or infinite values")
     return DeployedMap(variant, params, meta, dtype)

@@ -93,10 +93,13 @@ def scl_single(x, a, w0, b0, w1, b1, w2, b2, scale, d, n):  # pragma: no cover -
 
 
 @njit(cache=True, fastmath=True)
-def noah_single(x, a, pw0, pb0, pw1, pb1, h_all, b_all, ends, h, d, scale):  # pragma: no cover - compiled
+def noah_single(x, a, pw0, pb0, pw1, pb1, two_layers, h_all, b_all, ends, h, d, scale):  # pragma: no cover
     """NOAH: W^3 tanh(W^2 tanh(W^1 a)) * scale with W^i(x) = H^i phi(x) + B^i
-    (models.variants.noah; ``ends``: where W^1, W^2, W^3 end in the stacked product)."""
-    phi = dense(dense(x, pw0, pb0, True), pw1, pb1, True)
+    (models.variants.noah; ``ends``: where W^1, W^2, W^3 end in the stacked product);
+    phi has one tanh layer (pw0, pb0), or two when ``two_layers`` (then pw1, pb1 too)."""
+    phi = dense(x, pw0, pb0, True)
+    if two_layers:
+        phi = dense(phi, pw1, pb1, True)
     flat = dense(phi, h_all, b_all, False)
     na = a.shape[0]
     z1 = np.tanh(matvec(flat[0:ends[0]].reshape((h, na)), a))

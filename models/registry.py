@@ -7,6 +7,7 @@ from typing import TYPE_CHECKING, Any
 from models.errors import UnknownVariantError
 
 if TYPE_CHECKING:  # the variants package imports this module to register itself
+    from models.sizes import Sizes
     from models.variants.base import Variant
 
 _REGISTRY: dict[str, tuple[type["Variant"], dict[str, Any]]] = {}
@@ -26,17 +27,38 @@ def known_variants() -> list[str]:
     return list(_REGISTRY)
 
 
-def make_variant(variant_id: str, state_dim: int, action_dim: int, velocity_dim: int) -> "Variant":
-    """Build the variant ``variant_id`` for the given dimensions.
-
-    Raises UnknownVariantError listing the known ids."""
+def _class(variant_id: str) -> type["Variant"]:
     _load_builtin()
     if variant_id not in _REGISTRY:
         raise UnknownVariantError(
             f"unknown action-map variant {variant_id!r}; known variants: {', '.join(_REGISTRY)}")
-    cls, attrs = _REGISTRY[variant_id]
+    return _REGISTRY[variant_id][0]
+
+
+def make_variant(variant_id: str, state_dim: int, action_dim: int, velocity_dim: int,
+                 sizes: "Sizes | None" = None) -> "Variant":
+    """Build the variant ``variant_id`` for the given dimensions and ``sizes`` (an instance
+    of :func:`sizes_type`; None: its defaults).
+
+    Raises UnknownVariantError listing the known ids."""
+    cls = _class(variant_id)
+    attrs = _REGISTRY[variant_id][1]
     sub = type(f"{cls.__name__}[{variant_id}]", (cls,), {"id": variant_id, **attrs})
-    return sub(state_dim, action_dim, velocity_dim)
+    return sub(state_dim, action_dim, velocity_dim, sizes)
+
+
+def sizes_type(variant_id: str) -> type["Sizes"]:
+    """The sizes dataclass of ``variant_id`` (:mod:`models.sizes`)."""
+    return _class(variant_id).sizes_type
+
+
+def recorded_sizes(variant_id: str, recorded: dict | None, where: str = "map.json") -> "Sizes":
+    """The sizes a map file records (``map.json`` ``sizes``), or for a file from before sizes
+    were recorded (None) the variant's ``legacy_sizes``. Bad fields raise SizesError naming ``where``."""
+    cls = _class(variant_id)
+    if recorded is None:
+        return cls.sizes_type.from_json(dict(cls.legacy_sizes), where=f"{where} (legacy sizes)")
+    return cls.sizes_type.from_json(recorded, where=f"{where} sizes")
 
 
 def _load_builtin() -> None:

@@ -26,6 +26,7 @@ from models.layers import TORCH_OPS, init_params
 from models.lipschitz import SpectralProjector
 from models.memory import freed_memory_retained
 from models.registry import make_variant
+from models.sizes import Sizes
 from models.variants.base import Variant
 
 SHUFFLE_SEED_OFFSET = 7919  # keeps the shuffle stream apart from the init stream of a seed
@@ -60,7 +61,7 @@ class TrainedMember:
     params: dict[str, np.ndarray]
     splits: TupleSplits
     config: TrainConfig
-    validation_mse: float  # normalised units, mean over tuples and dimensions
+    validation_mse: float  # training units (splits.preprocessing.units()), mean over tuples and dimensions
     test_mse: float
     train_seconds: float  # wall time of the whole ensemble run
 
@@ -142,24 +143,28 @@ def _flat_leaves(init: dict[str, torch.Tensor]) -> tuple[dict[str, torch.Tensor]
 
 def train_ensemble(variant_id: str, members: list[TupleSplits], seeds: list[int],
                    config: TrainConfig = TrainConfig(), progress: bool = True,
-                   on_epoch: Callable[[int, float], None] | None = None) -> list[TrainedMember]:
+                   on_epoch: Callable[[int, float], None] | None = None,
+                   sizes: Sizes | None = None) -> list[TrainedMember]:
     """Train one model per (data, seed) pair as a single batched ensemble.
 
     members: the data of each member (the same object repeated for seeds on one task);
     seeds: one per member, it fixes the initialisation and the shuffling;
-    on_epoch(epoch, mean_loss): called after every epoch (for progress reports).
+    on_epoch(epoch, mean_loss): called after every epoch (for progress reports);
+    sizes: the variant's network sizes (None: its defaults, :mod:`models.sizes`).
     """
     if len(members) != len(seeds) or not members:
         raise ValueError(f"need one seed per member, got {len(members)} members and {len(seeds)} seeds")
     with freed_memory_retained():  # reuse freed activations instead of page-faulting fresh ones each step
-        return _train_batched(variant_id, members, seeds, config, progress, on_epoch)
+        return _train_batched(variant_id, members, seeds, config, progress, on_epoch, sizes)
 
 
 def _train_batched(variant_id: str, members: list[TupleSplits], seeds: list[int], config: TrainConfig,
-                   progress: bool, on_epoch: Callable[[int, float], None] | None) -> list[TrainedMember]:
+                   progress: bool, on_epoch: Callable[[int, float], None] | None,
+                   sizes: Sizes | None) -> list[TrainedMember]:
     """The training loop of :func:`train_ensemble`, its arguments checked."""
     first = members[0]
-    variant = make_variant(variant_id, first.train[0].shape[1], config.action_dim, first.train[1].shape[1])
+    variant = make_variant(variant_id, first.train[0].shape[1], config.action_dim, first.train[1].shape[1],
+                           sizes)
     specs = variant.param_specs()
     params, flat = _flat_leaves(init_params(specs, seeds))
     opt = torch.optim.Adam([flat], lr=config.lr, fused=True)

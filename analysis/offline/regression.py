@@ -40,7 +40,7 @@ def regression_table(grid: Grid) -> dict:
     return out
 
 
-def markdown_table(table: dict) -> str:
+def markdown_table(table: dict, units: str = "normalised velocity units") -> str:
     """Table I's shape: a row per task, a column per variant, ``mean ± std`` of log10 MSE.
     Bold: the best, and every variant not significantly worse than it (Tukey HSD, p < 0.05)."""
     variants = list(next(iter(table.values())))
@@ -54,6 +54,6 @@ def markdown_table(table: dict) -> str:
             cells.append(f"**{cell}**" if r["best"] or r["significant_vs_best"] is False else cell)
         lines.append(f"| {task} | " + " | ".join(cells) + " |")
     lines.append("")
-    lines.append("log10 of the test MSE (normalised velocity units), mean ± std over seeds; bold: the best "
+    lines.append(f"log10 of the test MSE ({units}), mean ± std over seeds; bold: the best "
                  "and the variants not significantly worse than it (Tukey HSD, p < 0.05).")
     return "\n".join(lines)

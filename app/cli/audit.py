@@ -28,7 +28,8 @@ def run(args: argparse.Namespace) -> int:
     source = args.data or d["source"]
     demos = load_demonstrations(source, task=d.get("task"), state_keys=tuple(d.get("state_keys") or
                                                                             ("joint_positions",)))
-    splits = prepare_tuples(demos, k=int(d["k"]), split_seed=int(d.get("split_seed", 0)))
+    splits = prepare_tuples(demos, k=int(d["k"]), split_seed=int(d.get("split_seed", 0)),
+                            preprocessing=m.preprocessing)  # the map's own: its fingerprint includes it
     if args.data is None and splits.fingerprint != d["fingerprint"]:
         raise DataError(f"{source} has changed since the map was trained "
                         f"(fingerprint {splits.fingerprint}, map says {d['fingerprint']}); pass --data")

@@ -7,7 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
-from app.cli.common import add_json_option, add_training_options, train_config, variant_list, write_json
+from app.cli.common import (add_json_option, add_training_options, preprocessing, sizes_by_variant, train_config,
+                            variant_list, write_json)
 
 ALL_VARIANTS = "scl,ae,ae_loss,noah,noah_loss"
 
@@ -56,15 +57,18 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 def _grid(args: argparse.Namespace):
     from analysis.offline.grid import load_tasks, train_grid
 
-    splits = load_tasks(args.data, args.tasks, k=args.k)
+    sizes = sizes_by_variant(args, args.variants)
+    splits = load_tasks(args.data, args.tasks, k=args.k, preprocessing=preprocessing(args))
     return splits, train_grid(splits, args.variants, list(range(args.seeds)), train_config(args),
-                              cache=args.maps)
+                              cache=args.maps, sizes=sizes)
 
 
 def _config(args: argparse.Namespace, splits: dict) -> dict:
     return {"data": str(args.data), "tasks": list(splits), "variants": args.variants, "seeds": args.seeds,
             "epochs": args.epochs, "k": args.k, "lipschitz_bound": args.lipschitz_bound,
-            "batch_size": 256, "lr": 1e-3, "mse_units": "normalised velocity", "maps": args.maps}
+            "batch_size": 256, "lr": 1e-3, "maps": args.maps,
+            "preprocessing": preprocessing(args).to_json(), "mse_units": preprocessing(args).units(),
+            "sizes": {v: s.to_json() for v, s in sizes_by_variant(args, args.variants).items()}}
 
 
 def run_regression(args: argparse.Namespace) -> int:
@@ -72,7 +76,7 @@ def run_regression(args: argparse.Namespace) -> int:
 
     splits, grid = _grid(args)
     table = regression_table(grid)
-    md = markdown_table(table)
+    md = markdown_table(table, units=preprocessing(args).units())
     print(md)
     if args.markdown:
         Path(args.markdown).write_text(md + "\n")

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import argparse
 
-from app.cli.common import add_json_option, add_training_options, train_config, variant_list, write_json
+from app.cli.common import (add_json_option, add_training_options, preprocessing, sizes_by_variant, train_config,
+                            variant_list, write_json)
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -31,15 +32,19 @@ def run(args: argparse.Namespace) -> int:
     from models.training import train_ensemble
 
     keys = ("joint_positions", "gripper") if args.with_gripper else ("joint_positions",)
-    splits = prepare_tuples(load_demonstrations(args.data, task=args.task, state_keys=keys), k=args.k)
+    splits = prepare_tuples(load_demonstrations(args.data, task=args.task, state_keys=keys), k=args.k,
+                            preprocessing=preprocessing(args))
     seeds = list(range(args.seed, args.seed + args.seeds))
-    members = train_ensemble(args.variant, [splits] * len(seeds), seeds, train_config(args))
+    sizes = sizes_by_variant(args, [args.variant]).get(args.variant)
+    members = train_ensemble(args.variant, [splits] * len(seeds), seeds, train_config(args), sizes=sizes)
     best = min(members, key=lambda m: m.validation_mse)
     selection = [{"seed": m.seed, "validation_mse": m.validation_mse} for m in members]
     out = save_map(best, args.out, extra={"seed_selection": selection})
     report = {"map": str(out), "variant": args.variant, "seed": best.seed,
               "validation_mse": best.validation_mse, "test_mse": best.test_mse,
-              "train_seconds": best.train_seconds, "tuples": len(splits.train[0]), "seeds": selection}
+              "train_seconds": best.train_seconds, "tuples": len(splits.train[0]), "seeds": selection,
+              "preprocessing": splits.preprocessing.to_json(), "mse_units": splits.preprocessing.units(),
+              "sizes": best.variant.sizes.to_json()}
     print(f"saved {args.variant} map (seed {best.seed}, validation MSE {best.validation_mse:.4g}, "
           f"{best.train_seconds:.1f} s) to {out}")
     write_json(args.json, report)

@@ -17,9 +17,7 @@ from types import SimpleNamespace
 from typing import Mapping
 
 from models.layers import Array, ParamSpec, count_params, linear_specs, mlp
-
-ENCODER_HIDDEN = 128  # unspecified by the paper; the action map (decoder) has its sizes
-ENCODER_LAYERS = 3
+from models.sizes import Sizes, SizesError
 
 
 class Variant(ABC):
@@ -35,16 +33,28 @@ class Variant(ABC):
     odd_loss: bool = False
     #: True when f(x, -a) = -f(x, a) and f(x, 0) = 0 hold by construction
     odd_by_construction: bool = False
+    #: the sizes dataclass of this variant (the encoder's sizes and the decoder's)
+    sizes_type: type[Sizes] = Sizes
+    #: sizes of map files written before ``map.json`` recorded them (where they differ
+    #: from today's defaults)
+    legacy_sizes: dict[str, int] = {}
 
-    def __init__(self, state_dim: int, action_dim: int, velocity_dim: int) -> None:
+    def __init__(self, state_dim: int, action_dim: int, velocity_dim: int, sizes: Sizes | None = None) -> None:
         self.state_dim = int(state_dim)
         self.action_dim = int(action_dim)
         self.velocity_dim = int(velocity_dim)
+        if sizes is None:
+            sizes = self.sizes_type()
+        if type(sizes) is not self.sizes_type:
+            raise SizesError(f"{self.id or type(self).__name__} takes {self.sizes_type.__name__}, "
+                             f"got {type(sizes).__name__}")
+        self.sizes = sizes
 
     # --- parameters -------------------------------------------------------
     def param_specs(self) -> dict[str, ParamSpec]:
         """All parameters of one member: the encoder's and the decoder's."""
-        sizes = [self.state_dim + self.velocity_dim] + [ENCODER_HIDDEN] * (ENCODER_LAYERS - 1)
+        z = self.sizes
+        sizes = [self.state_dim + self.velocity_dim] + [z.encoder_hidden] * (z.encoder_layers - 1)
         return {**linear_specs("enc.", sizes + [self.action_dim]), **self.decoder_specs()}
 
     @abstractmethod
@@ -58,7 +68,7 @@ class Variant(ABC):
     # --- forward passes -----------------------------------------------------
     def encode(self, p: Mapping[str, Array], x: Array, xdot: Array, ops: SimpleNamespace) -> Array:
         """g(x, xdot): (*L, state_dim), (*L, velocity_dim) -> (*L, action_dim)."""
-        return mlp(p, "enc.", ENCODER_LAYERS, ops.cat([x, xdot], -1), ops)
+        return mlp(p, "enc.", self.sizes.encoder_layers, ops.cat([x, xdot], -1), ops)
 
     @abstractmethod
     def decode(self, p: Mapping[str, Array], x: Array, a: Array, ops: SimpleNamespace) -> Array:

@@ -10,13 +10,22 @@ from __future__ import annotations
 from types import SimpleNamespace
 from typing import Mapping
 
+from dataclasses import dataclass
+
 from models.layers import Array, ParamSpec, linear_specs, mlp
 from models.registry import register
+from models.sizes import Sizes
 from models.variants.base import Variant
 
-HIDDEN = 256
-LAYERS = 3
 EPS = 1e-12
+
+
+@dataclass(frozen=True)
+class SclSizes(Sizes):
+    """phi: ``layers`` dense layers, ``hidden`` tanh units."""
+
+    hidden: int = 256
+    layers: int = 3
 
 
 def gram_schmidt(m: Array, ops: SimpleNamespace) -> Array:
@@ -33,19 +42,21 @@ def gram_schmidt(m: Array, ops: SimpleNamespace) -> Array:
 
 
 class StateConditionedLinearMap(Variant):
-    """phi(x): three layers of 256 tanh units giving a d x n matrix (about 71k parameters)."""
+    """phi(x): by default three layers of 256 tanh units giving a d x n matrix (about 71k parameters)."""
 
     state_input_layers = (*Variant.state_input_layers, ("dec.W0", "dec.b0"))
+    sizes_type = SclSizes
 
     odd_by_construction = True
 
     def decoder_specs(self) -> dict[str, ParamSpec]:
-        sizes = [self.state_dim] + [HIDDEN] * (LAYERS - 1) + [self.velocity_dim * self.action_dim]
+        z = self.sizes
+        sizes = [self.state_dim] + [z.hidden] * (z.layers - 1) + [self.velocity_dim * self.action_dim]
         return linear_specs("dec.", sizes)
 
     def matrix(self, p: Mapping[str, Array], x: Array, ops: SimpleNamespace) -> Array:
         """phi(x): (*L, nx) -> (*L, d, n), in normalised velocity units."""
-        return mlp(p, "dec.", LAYERS, x, ops).reshape(*x.shape[:-1], self.velocity_dim, self.action_dim)
+        return mlp(p, "dec.", self.sizes.layers, x, ops).reshape(*x.shape[:-1], self.velocity_dim, self.action_dim)
 
     def decode(self, p: Mapping[str, Array], x: Array, a: Array, ops: SimpleNamespace) -> Array:
         return ops.matvec(self.matrix(p, x, ops), a)
@@ -64,11 +75,12 @@ class StateConditionedLinearMap(Variant):
         q = gram_schmidt(scaled, ops)
         return (q.mT @ scaled @ a.mT).mT
 
-
     def single_kernel(self, p, velocity_scale):
+        if self.sizes.layers != 3:  # the kernel is written for three layers
+            return None
         from models.kernels import scl_single
 
-        args = tuple(p[f"dec.{k}{i}"] for i in range(LAYERS) for k in ("W", "b"))
+        args = tuple(p[f"dec.{k}{i}"] for i in range(3) for k in ("W", "b"))
         d, n = self.velocity_dim, self.action_dim
         return lambda x, a: scl_single(x, a, *args, velocity_scale, d, n)
 
