@@ -49,6 +49,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     sim.add_argument("--norms", type=float, nargs="+", default=[0.25, 0.5, 1.0, 1.5, 2.0],
                      help="action (stick) norms")
     sim.add_argument("--actions", type=int, default=64, help="sampled actions per step (default 64)")
+    sim.add_argument("--sampling", choices=("gaussian", "disc"), default="gaussian",
+                     help="gaussian: N(0, I) times the norm, drawn at every step (default, the paper's); "
+                          "disc: uniform in the disc of the norm, drawn once per trajectory")
     sim.add_argument("--trajectories", type=int, default=3, help="demonstrations per task (default 3)")
     sim.add_argument("--plot", metavar="PNG", default="simteleop.png", help="plot file (default simteleop.png)")
     sim.set_defaults(run=run_simteleop)
@@ -116,13 +119,15 @@ def run_simteleop(args: argparse.Namespace) -> int:
     results = {}
     for task, per in grid.items():
         trajs = splits[task].demos.trajectories[-args.trajectories:]
-        results[task] = {v: simteleop(deploy(ms[0]), trajs, args.norms, n_actions=args.actions)
-                         for v, ms in per.items()}
+        results[task] = {v: simteleop(deploy(ms[0]), trajs, args.norms, n_actions=args.actions,
+                                      sampling=args.sampling) for v, ms in per.items()}
         for v, r in results[task].items():
-            print(f"{task:24s} {v:10s} final distance (map / linearised) at norm {args.norms[-1]}: "
-                  f"{r['nonlinear']['distance_mean'][-1]:.3f} / {r['linearised']['distance_mean'][-1]:.3f}")
+            best, lin = r["nonlinear"]["best"], r["linearised"]["best"]
+            print(f"{task:24s} {v:10s} final distance at the best norm, map {best['distance_mean']:.3f} "
+                  f"(norm {best['stick_norm']:g}) / linearised {lin['distance_mean']:.3f} "
+                  f"(norm {lin['stick_norm']:g})")
     plot = plot_simteleop(results, args.plot)
     print(f"plot: {plot}")
     write_json(args.json, {"config": {**_config(args, splits), "actions": args.actions,
-                                      "trajectories": args.trajectories}, "plot": str(plot), "tasks": results})
+                                      "sampling": args.sampling, "trajectories": args.trajectories}, "plot": str(plot), "tasks": results})
     return 0

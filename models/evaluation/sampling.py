@@ -12,6 +12,11 @@ def disc_sticks(n: int, radius: float, rng: np.random.Generator) -> np.ndarray:
     return np.stack([r * np.cos(angle), r * np.sin(angle)], 1)
 
 
+def gaussian_sticks(n: int, scale: float, rng: np.random.Generator) -> np.ndarray:
+    """n draws of N(0, I) times ``scale`` (the paper's simulated user): (n, 2)."""
+    return scale * rng.standard_normal((n, 2))
+
+
 def circle_sticks(n: int, radius: float, rng: np.random.Generator) -> np.ndarray:
     """n points uniform on the circle of ``radius``: (n, 2)."""
     angle = rng.uniform(0, 2 * np.pi, n)
