@@ -107,7 +107,11 @@ def test_weights_of_another_shape(saved, quick_members, tmp_path):
     with pytest.raises(MapFileError, match="does not match a noah map"):
         load_map(saved)
     meta = json.loads((saved / META_FILE).read_text())
-    (saved / META_FILE).write_text(json.dumps({**meta, "variant": "ae", "state_dim": 8}))
+    with_sizes = {**meta, "variant": "ae", "state_dim": 8}
+    (saved / META_FILE).write_text(json.dumps(with_sizes))  # NOAH's sizes on an AE map
+    with pytest.raises(MapFileError, match=r"sizes: unknown sizes \['feature_layers', 'features'"):
+        load_map(saved)
+    (saved / META_FILE).write_text(json.dumps({k: v for k, v in with_sizes.items() if k != "sizes"}))
     with pytest.raises(MapFileError, match="expected"):
         load_map(saved)
 
