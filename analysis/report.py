@@ -191,7 +191,8 @@ def _image(name: str, figure: Figure | bytes) -> str:
     png = figure if isinstance(figure, bytes) else figure_png(figure)
     data = base64.b64encode(png).decode("ascii")
     caption = escape(_CAPTIONS.get(name, name))
-    return (f'<figure><img alt="{escape(name)}" src="data:image/png;base64,{data}">'
+    # the caption says what the figure shows; the image's text alternative points to it
+    return (f'<figure><img alt="Figure: {caption}" src="data:image/png;base64,{data}">'
             f"<figcaption>{caption}</figcaption></figure>")
 
 
@@ -207,7 +208,7 @@ def build_report(analysis: StudyAnalysis, figures: dict[str, Figure | bytes] | N
               "little to work with; the Kruskal-Wallis results fit better.</b></p>")
     return f"""<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8"><title>{escape(title)}</title>
-<style>{_STYLE}</style></head><body>
+<style>{_STYLE}</style></head><body><main>
 <h1>{escape(title)}</h1>
 <p>Source: {escape(source or "–")}. Participants analysed: {len(a.participants)}
 ({escape(", ".join(a.participants))}); left out: {excluded}.
@@ -221,7 +222,7 @@ Mappings: {escape(", ".join(condition_label(c) for c in a.conditions))}.</p>
 <h2>Learning effects</h2>{_learning_section(a)}
 <h2>Every test</h2>{_all_tests(a)}
 <h2>Notes</h2><ul>{notes}</ul>
-</body></html>
+</main></body></html>
 """
 
 
