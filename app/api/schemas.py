@@ -109,6 +109,8 @@ class ParticipantOut(BaseModel):
     latin_square_row: int | None
     step: str | None
     session_status: str
+    status_text: str  #: the status in words (app/services/wording.py)
+    step_text: str  #: the current step in words
     live: dict | None = None
 
 

@@ -225,12 +225,14 @@ class LiveHub:
 
     def status_of(self, participant_id: int) -> dict[str, Any] | None:
         """For the experimenter: the participant's status, loop health (never waited for: a
-        copy at most a second old) and view path."""
+        copy at most a second old), view path and ``pages_open``, the participant's pages
+        connected now (0: the session lives on with no page; its latency and subtasks are
+        then the last page's and the last trial's)."""
         runtime = self.existing(participant_id)
         if runtime is None:
             return None
         return {**runtime.status(), "stats": runtime.recent_stats(), "view": self.view_path(participant_id),
-                "trial_id": self._trial.get(participant_id)}
+                "trial_id": self._trial.get(participant_id), "pages_open": self.seats.count(participant_id)}
 
     def writer_status(self) -> dict[str, Any]:
         """The sample writer's health (is the database keeping up?), JSON-ready."""

@@ -47,10 +47,23 @@ def answers_study(server, tmp_path) -> int:
 def test_answers_on_the_participants_and_the_study_page(server, answers_study, browser, axe, artifacts):
     enrolled = enrol(server, study_id=answers_study)
     answer_the_first_condition(server, enrolled["token"])
+    admin = server.admin()
+    try:
+        first = admin.get(f"/api/admin/participants/{enrolled['id']}/trials").json()[0]
+        r = admin.post(f"/api/admin/trials/{first['id']}/override", json={"outcome": "no_pour", "note": None})
+        assert r.status_code == 200, r.text
+    finally:
+        admin.close()
     lab = admin_context(browser, server)
     try:
         page = lab.new_page()
         page.goto(f"{server.url}/admin/participants/{enrolled['id']}")
+        page.locator("#trials-table").wait_for()
+        # the status, the step and an overridden outcome in words, not as stored
+        assert page.inner_text("#p-status") == "taking part"
+        step = page.inner_text("#p-step")
+        assert step.startswith("condition 2 of ") and step.endswith(": training trial 1 of 1"), step
+        assert "all but the pour (set by admin" in page.inner_text("#trials-table tbody tr:first-child")
         row = page.locator("#questionnaires-table tr[data-instrument='nasa_tlx']")
         row.wait_for()
         assert "mental 40, physical 10" in row.inner_text() and row.locator("td").nth(4).inner_text() == "30.0"
@@ -59,6 +72,7 @@ def test_answers_on_the_participants_and_the_study_page(server, answers_study, b
         assert not run_axe(page, axe, "participant page with answers")
 
         page.goto(f"{server.url}/admin/studies/{answers_study}")
+        page.get_by_role("cell", name="taking part").wait_for()
         ms = page.locator("#answers-table tr[data-condition='ms'][data-instrument='nasa_tlx']")
         ms.wait_for()
         cells = ms.locator("td")

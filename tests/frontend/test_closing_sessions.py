@@ -59,3 +59,29 @@ def test_the_experimenter_closes_a_participants_session_and_the_recording_sessio
         db.dispose()
     assert [t.status.value for t in trials] == ["aborted"]
     assert closed[0].payload == {"reason": "closed by the experimenter", "trial_id": trials[0].id}
+
+
+def test_the_participants_page_says_when_their_page_is_gone(browser, tmp_path):
+    """The live line of the experimenter's participant page: with the participant's page open
+    the trial runs, with the latency; once that page is closed (the session lives on, the
+    trial held), it says the page is not open and shows no latency, which would be the gone
+    page's."""
+    protocol = str(protocol_file(tmp_path, 60.0, page_needs=("input",)))
+    server = ServerProcess(f"sqlite:///{tmp_path / 'study.db'}", tmp_path, protocol=protocol).start()
+    participant, lab = participant_context(browser), admin_context(browser, server)
+    try:
+        enrolled = enrol(server)
+        page = open_first_trial(participant, enrolled["link"])
+        dashboard = lab.new_page()
+        dashboard.route("**/viser/**", lambda route: route.abort())
+        dashboard.goto(f"{server.url}/admin/participants/{enrolled['id']}")
+        status = dashboard.locator("#live-status")
+        status.filter(has_text="Trial running. Time left").wait_for(timeout=20_000)
+        wait_for(lambda: "latency" in status.inner_text(), 20, "the page's latency on the live line")
+        page.close()
+        status.filter(has_text="Trial running, the participant's page is not open").wait_for(timeout=20_000)
+        assert "latency" not in status.inner_text()
+    finally:
+        participant.close()
+        lab.close()
+        server.stop()

@@ -13,6 +13,7 @@ from app.api.schemas import (
 )
 from app.db.models import Participant, Study
 from app.services import answers
+from app.services.wording import status_text, step_text
 from app.startup import condition_plan, protocol_text
 from study_protocol import bundled_protocols, parse_protocol
 
@@ -33,7 +34,10 @@ def participant_out(ctx, db, p: Participant) -> ParticipantOut:
     return ParticipantOut(id=p.id, code=p.code, status=p.status.value, enrolment_index=p.enrolment_index,
                           condition_order=list(a.condition_order), assignment_method=a.method,
                           latin_square_row=a.latin_square_row, step=where.state.step,
-                          session_status=where.state.status, live=ctx.live.status_of(p.id))
+                          session_status=where.state.status,
+                          status_text=status_text(p.status.value, where.state.status),
+                          step_text=step_text(where.plan, where.step, where.state.status),
+                          live=ctx.live.status_of(p.id))
 
 
 @router.get("/studies", response_model=list[StudyOut])

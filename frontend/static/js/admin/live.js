@@ -41,7 +41,8 @@ function closeView() {
 }
 
 /** The page's render rate and stale input share, and whether either is past its limit. */
-function pageText(stats) {
+function pageText(stats, pagesOpen) {
+  if (pagesOpen === 0) return ["no page open", false];
   if (!stats || stats.page_input === undefined || stats.page_input === null) return ["no page", false];
   const fps = stats.render_fps === null ? "view –" : `view ${Number(stats.render_fps).toFixed(0)} fps`;
   const stale = stats.stale_share === null ? "" : `, stale input ${(100 * stats.stale_share).toFixed(1)}%`;
@@ -65,9 +66,9 @@ function update(r, s) {
   r.session = s;
   const values = [null, stateText(s), s.condition_id ? `${s.condition_id} (${s.label})` : "–", trialText(s),
     s.running ? seconds(s.t_left) : "–", s.resets === null || s.resets === undefined ? "–" : String(s.resets),
-    subtasksText(s.subtasks), s.latency_ms === null || s.latency_ms === undefined ? "–" : `${Math.round(s.latency_ms)} ms`,
+    subtasksText(s.subtasks), s.pages_open === 0 || s.latency_ms === null || s.latency_ms === undefined ? "–" : `${Math.round(s.latency_ms)} ms`,
     null, s.stats && s.stats.rate_hz ? `${Number(s.stats.rate_hz).toFixed(0)} Hz` : "–"];
-  const [page, warned] = pageText(s.stats);
+  const [page, warned] = pageText(s.stats, s.pages_open);
   values[PAGE_COLUMN] = page;
   r.cells[PAGE_COLUMN].classList.toggle("warn", warned);
   values.forEach((v, i) => { if (v !== null && r.cells[i].textContent !== v) r.cells[i].textContent = v; });

@@ -9,6 +9,9 @@ import { trialControls } from "./trial-control.js";
 
 const pid = Number(location.pathname.split("/").filter(Boolean).pop());
 const OUTCOMES = [["full", "full success"], ["no_pour", "all but the pour"], ["partial", "partial"], ["none", "none"]];
+const OUTCOME_TEXT = Object.fromEntries(OUTCOMES);
+/** An outcome as the override menu names it ("all but the pour", not `no_pour`). */
+const outcomeText = (outcome) => (outcome ? OUTCOME_TEXT[outcome] || outcome : "–");
 let participant = null;
 let labels = {};
 let controls = null;
@@ -22,8 +25,8 @@ async function loadParticipant() {
   document.title = `${participant.code} · teleop-study`;
   const order = participant.condition_order.map((id) => `${id} (${labels[id] || "?"})`).join(" → ");
   replace(document.getElementById("participant-info"), h("dl", { class: "card" },
-    h("dt", {}, "Status"), h("dd", { id: "p-status" }, `${participant.status} (session ${participant.session_status})`),
-    h("dt", {}, "Step now"), h("dd", { id: "p-step" }, participant.step || "–"),
+    h("dt", {}, "Status"), h("dd", { id: "p-status" }, participant.status_text),
+    h("dt", {}, "Current step"), h("dd", { id: "p-step" }, participant.step_text),
     h("dt", {}, "Condition order"), h("dd", {}, order),
     h("dt", {}, "Assignment"), h("dd", {}, `${participant.assignment_method}${participant.latin_square_row !== null ? `, Latin square row ${participant.latin_square_row}` : ""}, enrolment ${participant.enrolment_index}`)));
   const live = participant.live ? await adminApi("GET", "/api/admin/dashboard/live") : null;
@@ -49,10 +52,22 @@ function renderLive(live) {
     controls.element.append(viewButton);
     replace(panel, h("p", { id: "live-status", role: "status" }), controls.element, viewBox);
   }
-  const state = live.running ? (live.paused ? "Trial paused" : "Trial running") : "Connected, no trial running";
-  document.getElementById("live-status").textContent =
-    `${state}. Time left ${live.running ? seconds(live.t_left) : "–"}; ${subtasksText(live.subtasks)}; latency ${live.latency_ms === null ? "–" : `${Math.round(live.latency_ms)} ms`}.`;
+  document.getElementById("live-status").textContent = liveText(live);
   controls.update({ running: live.running, paused: live.paused, kind: live.session_status === "active" ? live.kind : null });
+}
+
+/** One line on the live session. With no participant page open, the latency is that of a page
+ * gone, and between trials the subtasks are the last trial's: neither is shown as if current. */
+function liveText(live) {
+  const pageOpen = live.pages_open === undefined || live.pages_open > 0;
+  const latency = pageOpen && live.latency_ms !== null ? `latency ${Math.round(live.latency_ms)} ms` : null;
+  if (live.running) {
+    const state = live.paused ? "Trial paused" : (pageOpen ? "Trial running" : "Trial running, the participant's page is not open");
+    return [`${state}. Time left ${seconds(live.t_left)}`, subtasksText(live.subtasks), latency].filter(Boolean).join("; ") + ".";
+  }
+  const state = pageOpen ? "The participant's page is open, no trial running" : "No participant page open, no trial running";
+  const last = live.last_end ? `last trial: ${subtasksText(live.subtasks)}` : null;
+  return [state, last, latency].filter(Boolean).join("; ") + ".";
 }
 
 function overrideForm(t) {
@@ -64,7 +79,7 @@ function overrideForm(t) {
     e.preventDefault();
     try {
       await adminApi("POST", `/api/admin/trials/${t.id}/override`, { outcome: select.value, note: note.value || null });
-      announce(`Trial ${t.id}: outcome set to ${select.value}.`);
+      announce(`Trial ${t.id}: outcome set to ${outcomeText(select.value)}.`);
       trialsSignature = "";
       await loadTrials();
     } catch (err) {
@@ -93,7 +108,7 @@ async function loadTrials() {
       h("td", { class: "num" }, t.duration_s === null ? "–" : `${t.duration_s.toFixed(1)} s`),
       h("td", { class: "num" }, String(t.resets)),
       h("td", {}, subtasksText({ grab: t.grab_s, pour: t.pour_s, dispose: t.dispose_s })),
-      h("td", {}, t.override_outcome ? `${t.override_outcome} (set by ${t.override_by}; automatic: ${t.outcome || "–"})` : (t.outcome || "–")),
+      h("td", {}, t.override_outcome ? `${outcomeText(t.override_outcome)} (set by ${t.override_by}; automatic: ${outcomeText(t.outcome)})` : outcomeText(t.outcome)),
       h("td", {}, t.status === "running" ? "–" : overrideForm(t)))))));
 }
 

@@ -30,18 +30,18 @@ async function loadStudy() {
 
 async function loadParticipants() {
   const list = await adminApi("GET", `/api/admin/studies/${studyId}/participants`);
-  const sig = JSON.stringify(list.map((p) => [p.id, p.status, p.step, p.session_status, Boolean(p.live), p.live && p.live.running]));
+  const sig = JSON.stringify(list.map((p) => [p.id, p.status_text, p.step_text, Boolean(p.live), p.live && p.live.running]));
   if (sig === signature) return;
   signature = sig;
   const box = document.getElementById("participants");
   if (!list.length) return replace(box, h("p", {}, "Nobody is enrolled yet."));
   replace(box, h("table", {},
     h("caption", { class: "visually-hidden" }, "Participants of this study"),
-    h("thead", {}, h("tr", {}, ["Code", "Status", "Step now", "Condition order", "Assignment", "Live"].map((t) => h("th", { scope: "col" }, t)))),
+    h("thead", {}, h("tr", {}, ["Code", "Status", "Current step", "Condition order", "Assignment", "Live"].map((t) => h("th", { scope: "col" }, t)))),
     h("tbody", {}, list.map((p) => h("tr", {},
       h("td", {}, h("a", { href: `/admin/participants/${p.id}` }, p.code)),
-      h("td", {}, `${p.status} (${p.session_status})`),
-      h("td", {}, p.step || "–"),
+      h("td", {}, p.status_text),
+      h("td", {}, p.step_text),
       h("td", {}, order(p.condition_order)),
       h("td", {}, p.assignment_method + (p.latin_square_row !== null ? `, row ${p.latin_square_row}` : "")),
       h("td", {}, p.live ? (p.live.running ? (p.live.paused ? "trial paused" : "trial running") : "connected") : "–"))))));
