@@ -141,17 +141,25 @@ class Flow:
                                            status=storage.ParticipantStatus.active)
             return out
 
+    @staticmethod
+    def trial_step(where: Where, step_id: str) -> Step:
+        """The trial step ``step_id`` if it may start now, or runs already (a retry); else the
+        rules' TransitionError. Nothing is written: callers check before costly work."""
+        if not (where.state.running and where.state.step == step_id):
+            apply(where.plan, where.state, "start_trial", step_id)
+        return where.plan.step(step_id)
+
     def start_trial(self, db: Session, participant: Participant, step_id: str) -> StartedTrial:
         """Start the current trial step: the new state and the stored trial's id. A retry
         while that trial runs starts nothing and returns it with ``new`` False."""
         with self.lock(participant.id), storage.transaction(db):
             where = self.where(db, participant)
-            if where.state.running and where.state.step == step_id:
+            step = self.trial_step(where, step_id)  # refuse before writing anything
+            if where.state.running:  # a retry of this very step
                 running = storage.running_trial(db, participant_id=participant.id)
                 if running is not None and running.step_id == step_id:
                     return StartedTrial(where, running.id, new=False)
-            apply(where.plan, where.state, "start_trial", step_id)  # refuse before writing anything
-            step = where.plan.step(step_id)
+                apply(where.plan, where.state, "start_trial", step_id)  # its trial is gone: the rules say why
             run = storage.condition_run(db, participant_id=participant.id, condition_id=step.condition_id)
             if run.started_at is None:
                 storage.start_condition(db, condition_run_id=run.id)

@@ -37,7 +37,6 @@ from app.live.worker import WorkerSessionRuntime
 from app.services.abandoned import AbandonPolicy, PageAbsence
 from app.services.conditions import StudyConditions
 from app.services.flow import Flow, Where
-from study_protocol import apply
 
 log = logging.getLogger(__name__)
 
@@ -118,10 +117,7 @@ class LiveHub:
     def start_trial(self, db: Session, participant: Participant, step_id: str) -> Where:
         """Record the start (the rules refuse a wrong step before anything runs), then run it."""
         protocol = self.flow.protocol(db, participant)
-        where = self.flow.where(db, participant)
-        if not (where.state.running and where.state.step == step_id):  # else a retry: answered below
-            apply(where.plan, where.state, "start_trial", step_id)  # a wrong step is refused before any work
-        step = where.plan.step(step_id)
+        step = self.flow.trial_step(self.flow.where(db, participant), step_id)  # refused before any work
         live_condition = self.conditions.live(protocol.condition(step.condition_id))
         runtime = self.runtime(participant.id)
         started = self.flow.start_trial(db, participant, step_id)
