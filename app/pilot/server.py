@@ -65,6 +65,9 @@ class LocalServer:
                "TELEOP_STUDY_PORT": str(self.port), "TELEOP_STUDY_HOST": self.host}
         if self.tls is not None:
             env["TELEOP_STUDY_TLS_CERTFILE"], env["TELEOP_STUDY_TLS_KEYFILE"] = map(str, self.tls)
+        if env.get("MENAGERIE_ROOT") and not os.path.isabs(env["MENAGERIE_ROOT"]):
+            # the child runs in workdir: a root relative to this process's folder would miss there
+            env["MENAGERIE_ROOT"] = os.path.abspath(env["MENAGERIE_ROOT"])
         with open(self.log, "ab") as log:
             self.proc = subprocess.Popen([sys.executable, "-m", "app.cli.main", "serve"], cwd=self.workdir,
                                          env=env, stdout=log, stderr=subprocess.STDOUT)
