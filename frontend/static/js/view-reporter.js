@@ -15,9 +15,9 @@
 //
 // Where WebGL runs in software (SwiftShader, llvmpipe: no GPU, or none the browser will use),
 // the view is made cheaper to draw before viser creates its context (the second part, below):
-// a frame of the task scene at full size with antialiasing took ~400 ms of rasterising there
-// (docs/design.md section 3.1, README "bench client"). That runs in every tab, the
-// experimenter's included.
+// a frame of the task scene at full size with antialiasing took hundreds of milliseconds of
+// rasterising there (docs/design.md section 3.1, README "bench client"). That runs in every
+// tab, the experimenter's included.
 (() => {
   "use strict";
   if (window.parent === window) return; // opened on its own (the experimenter's tab): nothing to tell
@@ -87,10 +87,10 @@
 })();
 
 // A software renderer rasterises every pixel and every antialiasing sample on the CPUs the page's
-// input also needs. Measured side by side here (python -m bench.view_render, medians of 3, load
-// 5 on 2 cores; the task scene without shadows or environment map): 2.6 frames/s, without
-// antialiasing 7.5, and half the device pixels per CSS pixel (viser's own `fixedDpr` URL setting,
-// read when its bundle starts) 9.7; with the simplified meshes 18.7. A GPU is left as it is.
+// input also needs: without antialiasing, and at half the device pixels per CSS pixel (viser's
+// own `fixedDpr` URL setting, read when its bundle starts), a frame costs several times less
+// (measured one change at a time by `python -m bench.view_render`; figures in the README's
+// "bench client"). A GPU is left as it is.
 (() => {
   "use strict";
   const SOFTWARE_RENDERER = /swiftshader|llvmpipe|softpipe|software|basic render/i;
