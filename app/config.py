@@ -20,6 +20,7 @@
 | ``TELEOP_STUDY_MAX_SOCKETS_PER_LINK`` | ``4``: WebSockets one participant link may have opening or open at once |
 | ``TELEOP_STUDY_ALLOWED_ORIGINS`` | none: origins besides the server's own that may send admin writes, comma-separated (``https://study.example.org``, the public address behind a proxy) |
 | ``TELEOP_STUDY_PUBLIC_URL`` | none: the address participants reach (``https://study.example.org``); every link and QR code uses it, else the address the dashboard was opened on |
+| ``TELEOP_STUDY_VIEW_URL`` | none: a second address of this same server on another host name (``https://view.study.example.org``); pages load the 3-D view from it, so that the browser renders the view in a process of its own and a slow renderer never holds the page's input (on a loopback name the other loopback name serves, without this) |
 | ``TELEOP_STUDY_TLS_CERTFILE`` / ``TELEOP_STUDY_TLS_KEYFILE`` | none: serve HTTPS with this certificate and key (PEM files; both or neither) |
 | ``TELEOP_STUDY_TRUSTED_PROXIES`` | none: addresses or networks (``10.0.0.5``, ``172.16.0.0/12``) whose ``X-Forwarded-For`` and ``X-Forwarded-Proto`` are believed, comma-separated |
 
@@ -94,6 +95,9 @@ class Settings(BaseSettings):
     trusted_proxies: Annotated[tuple[str, ...], NoDecode] = ()
     # the address participants reach; links and QR codes use it (None: the dashboard's address)
     public_url: AnyHttpUrl | None = None
+    # a second name of this server that pages load the 3-D view from (another site: the view
+    # renders in a process of its own, docs/design.md section 3.1); None: loopback names only
+    view_url: AnyHttpUrl | None = None
     tls_certfile: Path | None = None  # serve HTTPS with this certificate (PEM) and key
     tls_keyfile: Path | None = None
 
@@ -126,6 +130,20 @@ class Settings(BaseSettings):
                 raise ValueError(f"{item!r} is not an IP address or network (e.g. 10.0.0.5 or "
                                  "172.16.0.0/12)") from None
         return items
+
+    @field_validator("view_url")
+    @classmethod
+    def _view_origin_only(cls, value: AnyHttpUrl | None) -> AnyHttpUrl | None:
+        """The view's address is an origin (scheme, host, port): the relay's paths follow it."""
+        if value is not None and (value.path not in (None, "", "/") or value.query or value.fragment):
+            raise ValueError(f"must be an origin such as https://view.study.example.org, without a path, "
+                             f"query or fragment; got {str(value)!r}")
+        return value
+
+    @property
+    def view_origin(self) -> str | None:
+        """``view_url`` as an origin (``https://view.study.example.org``), or None."""
+        return None if self.view_url is None else str(self.view_url).rstrip("/")
 
     @model_validator(mode="after")
     def _tls_pair(self) -> Settings:

@@ -50,11 +50,15 @@ class LiveHub:
     """Runtimes by participant, with the writers that store what they report."""
 
     def __init__(self, db: Database, flow: Flow, conditions: StudyConditions, max_sessions: int = 16,
-                 workers: bool = True, abandon: AbandonPolicy | None = None) -> None:
+                 workers: bool = True, abandon: AbandonPolicy | None = None,
+                 view_origin: str | None = None) -> None:
         """workers: each participant's session in a process of its own (:mod:`app.live.worker`);
         False: in threads of this process (one core for all of them). abandon: when a session
-        whose page has gone is closed (:mod:`app.services.abandoned`)."""
+        whose page has gone is closed (:mod:`app.services.abandoned`). view_origin: the
+        address the pages load the 3-D view from (``TELEOP_STUDY_VIEW_URL``; None: a path on
+        the page's own address, or on the other loopback name, see live-view.js)."""
         self.db, self.flow, self.conditions, self.workers = db, flow, conditions, workers
+        self.view_origin = view_origin
         self.absence = PageAbsence(abandon or AbandonPolicy())
         self.samples = storage.SampleWriter(db)
         self.sessions = LiveSessions(self._build, max_sessions=max_sessions)
@@ -109,9 +113,10 @@ class LiveHub:
         return self.sessions.port(key)
 
     def view_path(self, participant_id: int) -> str | None:
-        """Where the participant's page finds its 3-D view, once the runtime runs."""
+        """Where the participant's page finds its 3-D view, once the runtime runs: a path, or
+        a URL on ``view_origin``."""
         key = self._keys.get(participant_id)
-        return None if key is None or key not in self.sessions else f"/viser/{key}/"
+        return None if key is None or key not in self.sessions else f"{self.view_origin or ''}/viser/{key}/"
 
     # --- trials ---------------------------------------------------------------------------
     def start_trial(self, db: Session, participant: Participant, step_id: str) -> Where:

@@ -45,13 +45,16 @@ LOOPBACK_ALIAS = {"127.0.0.1": "localhost", "localhost": "127.0.0.1"}
 
 
 def page_headers(request: Request) -> dict[str, str]:
-    """PAGE_HEADERS, with the other loopback name of this server allowed as a frame source
-    (only the viser relay's pages are framed) when the page is asked for on a loopback name."""
-    host, port = request.url.hostname, request.url.port
-    alias = LOOPBACK_ALIAS.get(host or "")
-    if alias is None:
-        return PAGE_HEADERS
-    origin = f"{request.url.scheme}://{alias}" + (f":{port}" if port else "")
+    """PAGE_HEADERS, with the view's other address allowed as a frame source (only the viser
+    relay's pages are framed): ``TELEOP_STUDY_VIEW_URL`` when it is set, else the other
+    loopback name of this server when the page is asked for on a loopback name."""
+    origin = request.app.state.ctx.settings.view_origin
+    if origin is None:
+        host, port = request.url.hostname, request.url.port
+        alias = LOOPBACK_ALIAS.get(host or "")
+        if alias is None:
+            return PAGE_HEADERS
+        origin = f"{request.url.scheme}://{alias}" + (f":{port}" if port else "")
     return {**PAGE_HEADERS, "Content-Security-Policy": CSP.replace("frame-src 'self'", f"frame-src 'self' {origin}")}
 STATIC_HEADERS = {"Cache-Control": "no-cache", "X-Content-Type-Options": "nosniff"}
 

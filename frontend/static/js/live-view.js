@@ -3,7 +3,8 @@
 // to know of it: whether it shows the scene, and its render rate.
 //
 // The view is loaded from another site than the page where there is one for this server
-// (the page on 127.0.0.1 loads it from localhost, and the other way round), so that the
+// (the server's TELEOP_STUDY_VIEW_URL, a second host name of it; without it, a page on
+// 127.0.0.1 loads the view from localhost, and the other way round), so that the
 // browser renders it in a process of its own: in software WebGL one frame of the view can
 // hold a main thread for a second, and the page's input must never wait for it. The view
 // tells the page what it draws (view-reporter.js, which the relay puts into viser's page):
@@ -20,8 +21,10 @@ const SHOWN_WITHIN_MS = 5000; // the view counts as shown while a scene frame is
 const SOURCE = "teleop-study-view";
 const LOOPBACK_ALIAS = { "127.0.0.1": "localhost", localhost: "127.0.0.1" };
 
-/** The URL of the view at `path`: on the other loopback name when the page is on one, else here. */
+/** The URL of the view at `path`: a whole URL as it is (the server's TELEOP_STUDY_VIEW_URL);
+ * a path on the other loopback name when the page is on one, else here. */
 export function viewUrl(path, loc = window.location) {
+  if (/^https?:\/\//.test(path)) return path;
   const alias = LOOPBACK_ALIAS[loc.hostname];
   return alias ? `${loc.protocol}//${alias}${loc.port ? `:${loc.port}` : ""}${path}` : path;
 }
