@@ -124,4 +124,22 @@
     }
     return getContext.call(this, kind, attrs);
   };
+
+  // viser then tells of the software renderer in a notice over the top left of the view: meant
+  // for a developer, it would cover the scene and puzzle a participant, so it is closed (by its
+  // own close button) as soon as it shows. Only inside a frame: an experimenter's own tab keeps it.
+  if (window.parent === window) return;
+  const NOTICE = "Software WebGL rendering detected";
+  const closeNotice = () => {
+    for (const el of document.querySelectorAll("[role='alert'], .mantine-Notification-root")) {
+      if (!el.textContent.includes(NOTICE)) continue;
+      const close = el.querySelector("button");
+      if (close) close.click(); else el.remove();
+      return true;
+    }
+    return false;
+  };
+  const watch = new MutationObserver(() => { if (closeNotice()) watch.disconnect(); });
+  watch.observe(document.documentElement, { childList: true, subtree: true });
+  setTimeout(() => watch.disconnect(), 60_000); // it shows at start-up or not at all
 })();
