@@ -12,6 +12,7 @@ from app.services.demos import DemoSession, DemoStore
 from app.services.flow import Flow
 from app.services.jobs import TrainingJobs
 from app.services.login_throttle import LoginThrottle
+from app.services.replays import ReplayHub
 
 if TYPE_CHECKING:
     from app.services.live import LiveHub
@@ -29,3 +30,4 @@ class ServerContext:
     jobs: TrainingJobs = field(default_factory=TrainingJobs)
     login_throttle: LoginThrottle = field(default_factory=LoginThrottle)  # failed logins, in memory
     demos: DemoSession | None = None  # the experimenter's recording session, opened on demand
+    replays: ReplayHub = field(default_factory=ReplayHub)  # the experimenter's trial replays

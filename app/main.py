@@ -82,6 +82,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         try:
             yield
         finally:
+            ctx.replays.close_all()
             ctx.live.close()
             ctx.db.dispose()
 
@@ -96,7 +97,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.add_middleware(CrossOriginGuard, allowed_origins=settings.allowed_origins)  # CSRF
     app.state.link_sockets = LinkSockets(settings.max_sockets_per_link)
     app.include_router(api_router())
-    app.include_router(viser_relay_router(lambda key: app.state.ctx.live.port_of_key(key),
+    app.include_router(viser_relay_router(lambda key: app.state.ctx.live.port_of_key(key)  # a live view
+                                          or app.state.ctx.replays.port_of_key(key),  # or a replay's
                                           head_script="/static/js/view-reporter.js"))
 
     @app.get("/api/health", tags=["health"])

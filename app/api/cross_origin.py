@@ -5,7 +5,7 @@ The login cookie is ``SameSite=Strict``, but a page on another port of the same 
 is the *same site*: its form would be sent with the cookie. So every state-changing
 request under ``/api/admin`` (any method but GET, HEAD and OPTIONS, bodyless ones
 included: trial abort, start-trial, demos, logout) and the handshake of the
-experimenter's recording socket (``/ws/demo/...``, which the cookie authorises) are
+experimenter's sockets (``/ws/demo/...``, ``/ws/admin/...``, which the cookie authorises) are
 checked here, first match wins (the rule of Go's ``net/http.CrossOriginProtection``):
 
 1. ``Origin`` is one of ``TELEOP_STUDY_ALLOWED_ORIGINS`` (a public address behind a
@@ -35,7 +35,7 @@ from starlette.websockets import WebSocket
 
 SAFE_METHODS = frozenset({"GET", "HEAD", "OPTIONS"})
 GUARDED_HTTP_PREFIX = "/api/admin/"
-GUARDED_WS_PREFIX = "/ws/demo/"
+GUARDED_WS_PREFIXES = ("/ws/demo/", "/ws/admin/")  # sockets the admin cookie authorises
 MAX_QUOTED = 100  # characters of a refused Origin quoted back
 
 
@@ -92,7 +92,7 @@ class CrossOriginGuard:
         path = scope.get("path", "")
         guarded = (scope["type"] == "http" and path.startswith(GUARDED_HTTP_PREFIX)
                    and scope["method"] not in SAFE_METHODS) or \
-                  (scope["type"] == "websocket" and path.startswith(GUARDED_WS_PREFIX))
+                  (scope["type"] == "websocket" and path.startswith(GUARDED_WS_PREFIXES))
         reason = refusal(Headers(scope=scope), self.allowed_origins) if guarded else None
         if reason is None:
             await self.app(scope, receive, send)

@@ -5,12 +5,13 @@ from __future__ import annotations
 from fastapi import APIRouter
 
 from app.api.routes import (
-    auth, dashboard, data, demos, live, pages, participant, protocols, session_ws, studies,
+    auth, dashboard, data, demos, live, pages, participant, protocols, replays, session_ws, studies,
 )
 
 
 def api_router() -> APIRouter:
     router = APIRouter()
-    for module in (auth, studies, protocols, live, demos, dashboard, data, participant, session_ws, pages):
+    for module in (auth, studies, protocols, live, replays, demos, dashboard, data, participant, session_ws,
+                   pages):
         router.include_router(module.router)
     return router

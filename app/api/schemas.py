@@ -182,3 +182,29 @@ class InstrumentOut(BaseModel):
     maximum: int
     step: int
     items: list[dict]
+
+
+class ReplayTimeline(BaseModel):
+    """A trial's stick input over time, for the replay's timeline (N samples, 60 Hz):
+    ``t`` [s of the trial's clock], ``stick_x`` and ``stick_y`` in [-1, 1] (y up), and
+    the ``buttons`` and ``flags`` bit masks of the samples (docs/design.md section 5)."""
+
+    t: list[float]
+    stick_x: list[float]
+    stick_y: list[float]
+    buttons: list[int]
+    flags: list[int]
+
+
+class ReplayOut(BaseModel):
+    """An open replay: where its 3-D view and its control socket are, the trial, its
+    subtask times [s] (None: not achieved) and the timeline."""
+
+    key: str
+    view: str = Field(description="path of the replay's 3-D view (the viser relay)")
+    socket: str = Field(description="path of the WebSocket that plays, pauses, seeks and sets the speed")
+    trial: TrialOut
+    duration_s: float = Field(description="time of the last sample [s]")
+    samples: int
+    subtasks: dict[str, float | None]
+    timeline: ReplayTimeline
