@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
+import asyncio
 from collections.abc import Iterator
 from typing import Annotated
 
-from fastapi import Depends, HTTPException, Path, Request, status
+from fastapi import Depends, HTTPException, Path, Request, WebSocket, status
 from sqlalchemy.orm import Session
 
 from app import storage
@@ -49,6 +50,23 @@ def get_current_admin(request: Request, db: SessionDep) -> AdminUser:
     except storage.InvalidTokenError as exc:
         raise HTTPException(status.HTTP_401_UNAUTHORIZED, str(exc),
                             headers={"WWW-Authenticate": "Bearer"}) from None
+
+
+async def socket_admin_logged_in(websocket: WebSocket) -> bool:
+    """Whether a WebSocket handshake carries a valid admin login cookie (the database is read
+    in a thread, never on the event loop)."""
+    ctx = websocket.app.state.ctx
+    token = websocket.cookies.get(ADMIN_COOKIE)
+
+    def check() -> None:
+        with ctx.db.session() as s:
+            storage.admin_by_session_token(s, token=token or "")
+
+    try:
+        await asyncio.to_thread(check)
+    except storage.StorageError:
+        return False
+    return True
 
 
 #: the lengths a link's token can have (ours are 43 characters); any other is simply not a link

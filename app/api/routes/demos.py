@@ -9,8 +9,7 @@ from typing import Literal
 from fastapi import APIRouter, HTTPException, WebSocket
 from pydantic import Field
 
-from app import storage
-from app.api.deps import ADMIN_COOKIE, CtxDep, CurrentAdmin
+from app.api.deps import CtxDep, CurrentAdmin, socket_admin_logged_in
 from app.api.live_socket import close_quietly, serve_live_socket
 from app.api.schemas import Strict
 from app.services.demos import DemoError, DemoSession, check_name, summary
@@ -121,15 +120,7 @@ def job(job_id: str, ctx: CtxDep, _: CurrentAdmin) -> dict:
 async def demo_socket(websocket: WebSocket, key: str) -> None:
     """The experimenter's stick for the recording session (the participant's message format)."""
     ctx = websocket.app.state.ctx
-    token = websocket.cookies.get(ADMIN_COOKIE)
-
-    def check_login() -> None:  # a database read: in a thread, never on the event loop
-        with ctx.db.session() as s:
-            storage.admin_by_session_token(s, token=token or "")
-
-    try:
-        await asyncio.to_thread(check_login)
-    except storage.StorageError:
+    if not await socket_admin_logged_in(websocket):
         await websocket.close(code=4401, reason="log in as the experimenter first")
         return
     if ctx.demos is None or ctx.demos.key != key:

@@ -20,7 +20,7 @@ from fastapi import APIRouter, WebSocket
 from starlette.websockets import WebSocketDisconnect
 
 from app import storage
-from app.api.deps import ADMIN_COOKIE, CtxDep, CurrentAdmin, RowId, SessionDep
+from app.api.deps import CtxDep, CurrentAdmin, RowId, SessionDep, socket_admin_logged_in
 from app.api.routes.studies import trial_out
 from app.api.schemas import ReplayOut, ReplayTimeline
 from app.db.enums import TrialStatus
@@ -90,15 +90,7 @@ async def close_refused(websocket: WebSocket, code: int, reason: str) -> None:
 async def replay_socket(websocket: WebSocket, key: str) -> None:
     """Play, pause, seek and set the speed of a replay; its state comes back."""
     ctx = websocket.app.state.ctx
-    token = websocket.cookies.get(ADMIN_COOKIE)
-
-    def check_login() -> None:  # a database read: in a thread, never on the event loop
-        with ctx.db.session() as s:
-            storage.admin_by_session_token(s, token=token or "")
-
-    try:
-        await asyncio.to_thread(check_login)
-    except storage.StorageError:
+    if not await socket_admin_logged_in(websocket):
         await close_refused(websocket, 4401, "log in as the experimenter first")
         return
     replay = ctx.replays.attach(key)
