@@ -1,10 +1,11 @@
 // One participant: assignment, where they are, the live session (with trial controls and a
-// second 3-D view), their trials with outcomes (override with a note), and withdrawal.
+// second 3-D view), their trials with outcomes (override with a note) and replays, and withdrawal.
 
 import { h, replace, announce } from "../dom.js";
 import { adminApi, startPage, seconds, subtasksText, when, labelsOf } from "./common.js";
 import { confirmAction } from "./confirm-dialog.js";
 import { linkBox } from "./link-box.js";
+import { openReplay } from "./replay.js";
 import { trialControls } from "./trial-control.js";
 
 const pid = Number(location.pathname.split("/").filter(Boolean).pop());
@@ -83,7 +84,7 @@ async function loadTrials() {
   if (!trials.length) return replace(box, h("p", {}, "No trial yet."));
   replace(box, h("table", { id: "trials-table" },
     h("caption", { class: "visually-hidden" }, "Trials"),
-    h("thead", {}, h("tr", {}, ["Trial", "Condition", "Kind", "Status", "Started", "Duration", "Resets", "Grab / pour / dispose", "Outcome", "Override"].map((c) => h("th", { scope: "col" }, c)))),
+    h("thead", {}, h("tr", {}, ["Trial", "Condition", "Kind", "Status", "Started", "Duration", "Resets", "Grab / pour / dispose", "Outcome", "Override", "Replay"].map((c) => h("th", { scope: "col" }, c)))),
     h("tbody", {}, trials.map((t) => h("tr", {},
       h("td", {}, `${t.id} (${t.step_id}${t.attempt > 1 ? `, attempt ${t.attempt}` : ""})`),
       h("td", {}, `${t.condition_id} (${labels[t.condition_id] || "?"}), position ${t.position}`),
@@ -94,7 +95,14 @@ async function loadTrials() {
       h("td", { class: "num" }, String(t.resets)),
       h("td", {}, subtasksText({ grab: t.grab_s, pour: t.pour_s, dispose: t.dispose_s })),
       h("td", {}, t.override_outcome ? `${t.override_outcome} (set by ${t.override_by}; automatic: ${t.outcome || "–"})` : (t.outcome || "–")),
-      h("td", {}, t.status === "running" ? "–" : overrideForm(t)))))));
+      h("td", {}, t.status === "running" ? "–" : overrideForm(t)),
+      h("td", {}, t.status === "completed" ? replayButton(t) : "–"))))));
+}
+
+function replayButton(t) {
+  return h("button", { type: "button", class: "secondary", dataset: { trial: t.id },
+                       "aria-label": `Replay trial ${t.id}`,
+                       onclick: () => openReplay(t, document.getElementById("replay-panel")) }, "Replay");
 }
 
 let answersSignature = "";
