@@ -22,7 +22,7 @@ from tests.frontend.conftest import admin_context, enrol, run_axe
 
 pytestmark = pytest.mark.slow
 
-STICK = [0.9, -0.5]  # the participant's stick through the trial: right and up
+STICK = ([0.9, -0.5], [-0.6, 0.3])  # the participant's stick: right and up, then left and down
 SEEK_S = 2.5  # a time inside the 4 s training trial
 #: subtask times [s] written onto the completed trial: in a 4 s trial nobody grabs the cup,
 #: and the timeline must put a mark at whatever the trial row holds
@@ -51,6 +51,14 @@ class ViewWire:
     def __init__(self, page) -> None:
         self.poses = PoseTable()
         page.on("websocket", self.websocket)
+
+    def wait(self, page, predicate, what: str, timeout_s: float = 20.0) -> None:
+        """Until ``predicate(poses)`` holds (the page's events are delivered only while Playwright
+        has the control, so this waits in the page, not in ``time.sleep``)."""
+        end = time.monotonic() + timeout_s
+        while not predicate(self.poses):
+            assert time.monotonic() < end, f"{what}: not within {timeout_s} s"
+            page.wait_for_timeout(100)
 
     def websocket(self, ws) -> None:
         if "/viser/" in ws.url:
@@ -82,7 +90,7 @@ def trace_points(page, cls: str) -> np.ndarray:
 
 def test_an_experimenter_replays_a_completed_trial(server, viewless_study, browser, axe, artifacts):
     enrolled = enrol(server, study_id=viewless_study)
-    complete_first_trial(server, enrolled["token"], STICK)
+    complete_first_trial(server, enrolled["token"], *STICK)
     trial_id, track = the_trial(server, enrolled["id"])
     lab = admin_context(browser, server)
     try:
@@ -98,9 +106,9 @@ def test_an_experimenter_replays_a_completed_trial(server, viewless_study, brows
         for cls, column in (("stick-x", 0), ("stick-y", 1)):
             points = trace_points(page, cls)
             assert len(points) == len(track)  # a 4 s trial is drawn sample by sample
-            assert points[:, 0] == pytest.approx(W * track.t / duration, abs=0.06)
-            assert points[:, 1] == pytest.approx(H / 2 - track.stick[:, column] * (H / 2 - PAD), abs=0.06)
-        assert np.ptp(track.stick[:, 0]) > 0.5  # the trace has the participant's push in it
+            assert points[:, 0] == pytest.approx(W * track.t / duration, abs=0.1)  # drawn to 0.1 unit
+            assert points[:, 1] == pytest.approx(H / 2 - track.stick[:, column] * (H / 2 - PAD), abs=0.1)
+        assert np.ptp(track.stick[:, 0]) > 1.0  # the trace has both of the participant's pushes
         marks = page.locator("#replay-timeline line.mark")
         assert marks.count() == 2
         for k, name in enumerate(("grab", "pour")):
@@ -116,8 +124,8 @@ def test_an_experimenter_replays_a_completed_trial(server, viewless_study, brows
         assert at["i"] == i and at["q"] == pytest.approx(track.q[i].tolist(), abs=1e-9)
         expected = hand_position(track.q[i])
         assert np.linalg.norm(expected - hand_position(track.q[0])) > 0.02  # the arm moved by then
-        wait_for(lambda: (p := wire.poses.pose("/world/hand")) is not None
-                 and np.allclose(p[0], expected, atol=2e-4), 20, "the view to show the arm at the scrubbed time")
+        wire.wait(page, lambda p: (hand := p.pose("/world/hand")) is not None
+                  and np.allclose(hand[0], expected, atol=2e-4), "the view to show the arm at the scrubbed time")
         assert wire.poses.positions["/world/cup"] == pytest.approx(track.cup_pos[i], abs=2e-4)
         page.screenshot(path=str(artifacts / "60-replay-of-a-trial.png"), full_page=True)
         assert not run_axe(page, axe, "participant page with a replay")

@@ -29,13 +29,18 @@ pytestmark = pytest.mark.slow
 SEEK_S = 2.5  # a time inside the 4 s training trial
 
 
-def complete_first_trial(server, token: str, axes: list[float]) -> None:
-    """Consent, then the first (4 s) trial driven with a steady stick to its end."""
+def complete_first_trial(server, token: str, axes: list[float], then: list[float] | None = None) -> None:
+    """Consent, then the first (4 s) trial driven to its end with the stick at ``axes``, and at
+    ``then`` from about its middle on (if given)."""
     base = f"{server.url}/api/p/{token}"
     assert httpx.post(base + "/consent").status_code == 200
     page = Page(server.url, token, axes=axes)
     try:
         assert httpx.post(base + "/trials/c1.trial1/start", timeout=60).status_code == 200
+        if then is not None:
+            wait_for(lambda: (s := page.of("status")) and s[-1]["running"] and s[-1]["t_left"] < 2.0, 30,
+                     "the trial's second half")
+            page.axes = list(then)
         wait_for(lambda: httpx.get(base + "/state").json()["step"]["id"] != "c1.trial1", 60, "the trial to end")
     finally:
         page.close()
