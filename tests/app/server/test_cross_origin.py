@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import httpx
 import pytest
-from websockets.exceptions import InvalidStatus
+from websockets.exceptions import ConnectionClosed, InvalidStatus
 from websockets.sync.client import connect
 
 from app.pilot.page_input import ws_base
@@ -97,3 +97,15 @@ def test_the_recording_socket_refuses_another_origin(server, admin):
     assert b"another origin" in denied.value.response.body
     with connect(url, additional_headers=cookie, origin=server.url, open_timeout=30) as ws:
         assert ws.recv(timeout=30)  # the dashboard's own page records as before
+
+
+def test_the_replay_socket_refuses_another_origin(server, admin):
+    url = ws_base(server.url) + "/ws/admin/replays/nosuchkey"
+    cookie = {"Cookie": f"teleop_admin={admin.cookies['teleop_admin']}"}
+    with pytest.raises(InvalidStatus) as denied:
+        connect(url, additional_headers=cookie, origin=EVIL, open_timeout=30)
+    assert denied.value.response.status_code == 403 and b"another origin" in denied.value.response.body
+    with connect(url, additional_headers=cookie, origin=server.url, open_timeout=30) as ws:  # let through
+        with pytest.raises(ConnectionClosed) as closed:
+            ws.recv(timeout=30)
+    assert closed.value.rcvd.code == 4404  # to say there is no such replay
