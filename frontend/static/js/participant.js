@@ -204,6 +204,7 @@ class App {
   // --- leaving ---------------------------------------------------------------------------
   askLeave() {
     document.getElementById("leave-dialog").showModal();
+    document.getElementById("leave-no").focus(); // the safe choice (autofocus too, for older browsers)
   }
 
   async leave() {
