@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import json
 
 from app.cli.common import add_json_option, add_training_options, train_config, variant_list, write_json
 
@@ -20,6 +21,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--with-gripper", action="store_true",
                    help="for .npz demos: add the gripper opening to the state")
     p.add_argument("--out", required=True, help="folder to write the map to")
+    p.add_argument("--progress-jsonl", action="store_true",
+                   help="instead of the progress bar, print one JSON line per epoch to standard output: "
+                        '{"epoch": E, "epochs": N, "loss": L} (for a program that follows the training)')
     add_training_options(p, epochs=500)
     add_json_option(p)
     p.set_defaults(run=run)
@@ -33,7 +37,14 @@ def run(args: argparse.Namespace) -> int:
     keys = ("joint_positions", "gripper") if args.with_gripper else ("joint_positions",)
     splits = prepare_tuples(load_demonstrations(args.data, task=args.task, state_keys=keys), k=args.k)
     seeds = list(range(args.seed, args.seed + args.seeds))
-    members = train_ensemble(args.variant, [splits] * len(seeds), seeds, train_config(args))
+    config = train_config(args)
+
+    def progress_line(epoch: int, loss: float) -> None:
+        print(json.dumps({"epoch": epoch + 1, "epochs": config.epochs, "loss": loss}), flush=True)
+
+    members = train_ensemble(args.variant, [splits] * len(seeds), seeds, config,
+                             progress=not args.progress_jsonl,
+                             on_epoch=progress_line if args.progress_jsonl else None)
     best = min(members, key=lambda m: m.validation_mse)
     selection = [{"seed": m.seed, "validation_mse": m.validation_mse} for m in members]
     out = save_map(best, args.out, extra={"seed_selection": selection})

@@ -1,15 +1,15 @@
 """Background training of maps from the dashboard: ``teleop-study train`` in a child process.
 
-A job runs the project's own command (the same that remakes the default maps),
-reads its progress bar, and when it is done runs ``teleop-study audit`` on the new
-map; the experimenter polls :meth:`TrainingJobs.get`. Jobs run one at a time (2
+A job runs the project's own command (the same that remakes the default maps) with
+``--progress-jsonl``: it follows the JSON line the trainer prints after each epoch
+(its ``on_epoch``), and when it is done runs ``teleop-study audit`` on the new map;
+the experimenter polls :meth:`TrainingJobs.get`. Jobs run one at a time (2
 cores: a second would halve both and slow the live sessions).
 """
 
 from __future__ import annotations
 
 import json
-import re
 import subprocess
 import sys
 import threading
@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-PROGRESS = re.compile(r"(\d+)/(\d+) \[")
+TAIL_LINES = 20  # lines of the trainer's other output kept for a failure's message
 
 
 @dataclass
@@ -29,14 +29,28 @@ class Job:
     out: str
     epochs: int
     state: str = "queued"  # queued, running, done, failed
-    progress: float = 0.0
+    progress: float = 0.0  # epochs done / epochs
+    loss: float | None = None  # the last epoch's mean training loss
     message: str = ""
     result: dict[str, Any] = field(default_factory=dict)
     audit: dict[str, Any] = field(default_factory=dict)
 
     def as_dict(self) -> dict[str, Any]:
         return {k: getattr(self, k) for k in ("id", "variant", "data", "out", "epochs", "state", "progress",
-                                              "message", "result", "audit")}
+                                              "loss", "message", "result", "audit")}
+
+
+def epoch_of(line: str) -> dict[str, Any] | None:
+    """The trainer's progress line ``{"epoch": E, "epochs": N, "loss": L}``, or None for any
+    other output (a warning, the final message)."""
+    if not line.startswith("{"):
+        return None
+    try:
+        value = json.loads(line)
+    except ValueError:
+        return None
+    ok = isinstance(value, dict) and all(isinstance(value.get(k), (int, float)) for k in ("epoch", "epochs", "loss"))
+    return value if ok else None
 
 
 class TrainingJobs:
@@ -64,19 +78,22 @@ class TrainingJobs:
             out = Path(job.out)
             report, audit = out.parent / f".{out.name}.train.json", out.parent / f".{out.name}.audit.json"
             command = [sys.executable, "-m", "app.cli.main", "train", "--data", job.data, "--variant",
-                       job.variant, "--epochs", str(job.epochs), "--out", job.out, "--json", str(report)]
+                       job.variant, "--epochs", str(job.epochs), "--out", job.out, "--json", str(report),
+                       "--progress-jsonl"]
             try:
-                proc = subprocess.Popen(command, stderr=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
+                # one pipe for both streams: a full stderr pipe could not stall the trainer
+                proc = subprocess.Popen(command, stderr=subprocess.STDOUT, stdout=subprocess.PIPE, text=True,
                                         bufsize=1)
-                tail = ""
-                for chunk in iter(lambda: proc.stderr.read(256), ""):
-                    tail = (tail + chunk)[-2000:]
-                    found = PROGRESS.findall(chunk)
-                    if found:
-                        done, total = map(int, found[-1])
-                        job.progress = done / max(total, 1)
+                tail: list[str] = []
+                for line in proc.stdout:
+                    epoch = epoch_of(line)
+                    if epoch is None:
+                        tail = [*tail, line.rstrip()][-TAIL_LINES:]
+                    else:
+                        job.progress, job.loss = epoch["epoch"] / max(epoch["epochs"], 1), epoch["loss"]
                 if proc.wait() != 0:
-                    job.state, job.message = "failed", tail.strip().splitlines()[-1] if tail.strip() else "failed"
+                    said = [t for t in tail if t.strip()]
+                    job.state, job.message = "failed", said[-1] if said else "failed"
                     return
                 job.result = json.loads(report.read_text())
                 done = subprocess.run([sys.executable, "-m", "app.cli.main", "audit", job.out, "--json", str(audit)], capture_output=True, text=True)

@@ -36,6 +36,16 @@ def test_train_then_audit(robottasks9, tmp_path):
     assert a["states"] == 450  # the test split of pouring
 
 
+def test_train_reports_each_epoch_as_a_json_line(robottasks9, tmp_path, capsys):
+    assert main(["train", "--data", str(robottasks9), "--task", "pouring", "--variant", "scl",
+                 "--epochs", "3", "--out", str(tmp_path / "map"), "--progress-jsonl"]) == 0
+    captured = capsys.readouterr()
+    lines = [json.loads(line) for line in captured.out.splitlines() if line.startswith("{")]
+    assert [line["epoch"] for line in lines] == [1, 2, 3] and {line["epochs"] for line in lines} == {3}
+    assert all(line["loss"] > 0 for line in lines)
+    assert "epoch/s" not in captured.err and "it/s" not in captured.err  # no progress bar beside them
+
+
 def test_eval_regression_json_and_markdown(robottasks9, tmp_path):
     js, md, png = tmp_path / "reg.json", tmp_path / "table.md", tmp_path / "table.png"
     assert main(["eval", "regression", "--data", str(robottasks9), "--tasks", "pouring", "scoop",

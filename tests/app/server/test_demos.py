@@ -74,6 +74,7 @@ def test_record_save_and_train(lab):
         time.sleep(0.5)
     assert state["state"] == "done", state
     assert state["audit"] and "variant" in state["audit"]
+    assert state["progress"] == 1.0 and state["loss"] > 0  # the trainer's last epoch line
     m = load_map(tmp_path / "lab" / "maps" / "scl-by-hand")
     assert m.variant == "scl" and m.state_dim == 7
     listed = client.get("/api/admin/maps").json()["maps"]

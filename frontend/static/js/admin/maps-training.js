@@ -145,7 +145,8 @@ export class MapsTraining {
       const text = j.state === "done" ? `Done: the map is saved as maps/${name}, and audited.`
         : j.state === "failed" ? `Training failed: ${j.message || "no message"}`
         : j.state === "queued" ? "Waiting for the training before it to finish…"
-        : "Training… (the audit follows)";
+        : j.loss === null || j.loss === undefined ? "Training… (the audit follows)"
+        : `Training… epoch ${Math.round(j.progress * j.epochs)} of ${j.epochs}, loss ${j.loss.toPrecision(3)} (the audit follows)`;
       const status = $("job-text");
       status.className = j.state === "failed" ? "error" : j.state === "done" ? "success" : "";
       if (status.textContent !== text) status.textContent = text;
