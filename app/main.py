@@ -66,7 +66,8 @@ def build_context(settings: Settings) -> ServerContext:
         conditions.check(flow.protocols.get(s, study_id))
     return ServerContext(settings=settings, db=db, flow=flow, conditions=conditions,
                          live=LiveHub(db, flow, conditions, workers=settings.live_workers,
-                                      abandon=AbandonPolicy(settings.live_idle_close_s, settings.live_away_close_s)),
+                                      abandon=AbandonPolicy(settings.live_idle_close_s, settings.live_away_close_s),
+                                      view_origin=settings.view_origin),
                          study_id=study_id,
                          demo_store=DemoStore(settings.data_dir / "demos"))
 
@@ -82,6 +83,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         try:
             yield
         finally:
+            ctx.replays.close_all()
             ctx.live.close()
             ctx.db.dispose()
 
@@ -96,7 +98,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.add_middleware(CrossOriginGuard, allowed_origins=settings.allowed_origins)  # CSRF
     app.state.link_sockets = LinkSockets(settings.max_sockets_per_link)
     app.include_router(api_router())
-    app.include_router(viser_relay_router(lambda key: app.state.ctx.live.port_of_key(key),
+    app.include_router(viser_relay_router(lambda key: app.state.ctx.live.port_of_key(key)  # a live view
+                                          or app.state.ctx.replays.port_of_key(key),  # or a replay's
                                           head_script="/static/js/view-reporter.js"))
 
     @app.get("/api/health", tags=["health"])

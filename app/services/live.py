@@ -37,7 +37,6 @@ from app.live.worker import WorkerSessionRuntime
 from app.services.abandoned import AbandonPolicy, PageAbsence
 from app.services.conditions import StudyConditions
 from app.services.flow import Flow, Where
-from study_protocol import apply
 
 log = logging.getLogger(__name__)
 
@@ -51,11 +50,15 @@ class LiveHub:
     """Runtimes by participant, with the writers that store what they report."""
 
     def __init__(self, db: Database, flow: Flow, conditions: StudyConditions, max_sessions: int = 16,
-                 workers: bool = True, abandon: AbandonPolicy | None = None) -> None:
+                 workers: bool = True, abandon: AbandonPolicy | None = None,
+                 view_origin: str | None = None) -> None:
         """workers: each participant's session in a process of its own (:mod:`app.live.worker`);
         False: in threads of this process (one core for all of them). abandon: when a session
-        whose page has gone is closed (:mod:`app.services.abandoned`)."""
+        whose page has gone is closed (:mod:`app.services.abandoned`). view_origin: the
+        address the pages load the 3-D view from (``TELEOP_STUDY_VIEW_URL``; None: a path on
+        the page's own address, or on the other loopback name, see live-view.js)."""
         self.db, self.flow, self.conditions, self.workers = db, flow, conditions, workers
+        self.view_origin = view_origin
         self.absence = PageAbsence(abandon or AbandonPolicy())
         self.samples = storage.SampleWriter(db)
         self.sessions = LiveSessions(self._build, max_sessions=max_sessions)
@@ -110,18 +113,16 @@ class LiveHub:
         return self.sessions.port(key)
 
     def view_path(self, participant_id: int) -> str | None:
-        """Where the participant's page finds its 3-D view, once the runtime runs."""
+        """Where the participant's page finds its 3-D view, once the runtime runs: a path, or
+        a URL on ``view_origin``."""
         key = self._keys.get(participant_id)
-        return None if key is None or key not in self.sessions else f"/viser/{key}/"
+        return None if key is None or key not in self.sessions else f"{self.view_origin or ''}/viser/{key}/"
 
     # --- trials ---------------------------------------------------------------------------
     def start_trial(self, db: Session, participant: Participant, step_id: str) -> Where:
         """Record the start (the rules refuse a wrong step before anything runs), then run it."""
         protocol = self.flow.protocol(db, participant)
-        where = self.flow.where(db, participant)
-        if not (where.state.running and where.state.step == step_id):  # else a retry: answered below
-            apply(where.plan, where.state, "start_trial", step_id)  # a wrong step is refused before any work
-        step = where.plan.step(step_id)
+        step = self.flow.trial_step(self.flow.where(db, participant), step_id)  # refused before any work
         live_condition = self.conditions.live(protocol.condition(step.condition_id))
         runtime = self.runtime(participant.id)
         started = self.flow.start_trial(db, participant, step_id)
@@ -225,12 +226,14 @@ class LiveHub:
 
     def status_of(self, participant_id: int) -> dict[str, Any] | None:
         """For the experimenter: the participant's status, loop health (never waited for: a
-        copy at most a second old) and view path."""
+        copy at most a second old), view path and ``pages_open``, the participant's pages
+        connected now (0: the session lives on with no page; its latency and subtasks are
+        then the last page's and the last trial's)."""
         runtime = self.existing(participant_id)
         if runtime is None:
             return None
         return {**runtime.status(), "stats": runtime.recent_stats(), "view": self.view_path(participant_id),
-                "trial_id": self._trial.get(participant_id)}
+                "trial_id": self._trial.get(participant_id), "pages_open": self.seats.count(participant_id)}
 
     def writer_status(self) -> dict[str, Any]:
         """The sample writer's health (is the database keeping up?), JSON-ready."""

@@ -15,9 +15,9 @@
 //
 // Where WebGL runs in software (SwiftShader, llvmpipe: no GPU, or none the browser will use),
 // the view is made cheaper to draw before viser creates its context (the second part, below):
-// a frame of the task scene at full size with antialiasing took ~400 ms of rasterising there
-// (docs/design.md section 3.1, README "bench client"). That runs in every tab, the
-// experimenter's included.
+// a frame of the task scene at full size with antialiasing took hundreds of milliseconds of
+// rasterising there (docs/design.md section 3.1, README "bench client"). That runs in every
+// tab, the experimenter's included.
 (() => {
   "use strict";
   if (window.parent === window) return; // opened on its own (the experimenter's tab): nothing to tell
@@ -87,10 +87,10 @@
 })();
 
 // A software renderer rasterises every pixel and every antialiasing sample on the CPUs the page's
-// input also needs. Measured side by side here (python -m bench.view_render, medians of 3, load
-// 5 on 2 cores; the task scene without shadows or environment map): 2.6 frames/s, without
-// antialiasing 7.5, and half the device pixels per CSS pixel (viser's own `fixedDpr` URL setting,
-// read when its bundle starts) 9.7; with the simplified meshes 18.7. A GPU is left as it is.
+// input also needs: without antialiasing, and at half the device pixels per CSS pixel (viser's
+// own `fixedDpr` URL setting, read when its bundle starts), a frame costs several times less
+// (measured one change at a time by `python -m bench.view_render`; figures in the README's
+// "bench client"). A GPU is left as it is.
 (() => {
   "use strict";
   const SOFTWARE_RENDERER = /swiftshader|llvmpipe|softpipe|software|basic render/i;
@@ -124,4 +124,22 @@
     }
     return getContext.call(this, kind, attrs);
   };
+
+  // viser then tells of the software renderer in a notice over the top left of the view: meant
+  // for a developer, it would cover the scene and puzzle a participant, so it is closed (by its
+  // own close button) as soon as it shows. Only inside a frame: an experimenter's own tab keeps it.
+  if (window.parent === window) return;
+  const NOTICE = "Software WebGL rendering detected";
+  const closeNotice = () => {
+    for (const el of document.querySelectorAll("[role='alert'], .mantine-Notification-root")) {
+      if (!el.textContent.includes(NOTICE)) continue;
+      const close = el.querySelector("button");
+      if (close) close.click(); else el.remove();
+      return true;
+    }
+    return false;
+  };
+  const watch = new MutationObserver(() => { if (closeNotice()) watch.disconnect(); });
+  watch.observe(document.documentElement, { childList: true, subtree: true });
+  setTimeout(() => watch.disconnect(), 60_000); // it shows at start-up or not at all
 })();
