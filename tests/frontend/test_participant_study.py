@@ -244,7 +244,7 @@ def test_a_whole_short_study_in_the_browser(server, browser, axe, artifacts):
     assert all(m.startswith(("translate", "rotate")) for m in seen_trial["modes"])
     assert len(audit.view_sockets) == 1, audit.view_sockets  # the scene was sent once, not per trial
     # Start to the first rendered frame of the second trial: the view is kept and renders in
-    # software WebGL, cheaply (app/sim/viewer/style.py, view-reporter.js; README "bench client")
+    # software WebGL, cheaply (app/sim/viewer/style.py, view-reporter.js; docs/performance.md "bench client")
     second = seen_trial["starts"][1]
     first_frame_s = (min(t for t in seen_trial["sceneFrames"] if t >= second) - second) / 1000
     print(f"Start to first frame, trial 2: {first_frame_s:.2f} s")

@@ -7,11 +7,11 @@ that casts a shadow is drawn three more times per frame, and every fragment of a
 that receives one takes percentage-closer samples from each cascade), and
 ``MeshStandardMaterial`` for every mesh. On a GPU that is cheap; in a browser with
 software WebGL (SwiftShader, what a lab laptop without GPU acceleration or a headless
-chromium gets) a frame of the task scene took seconds (README, "bench client").
+chromium gets) a frame of the task scene took seconds (docs/performance.md, "bench client").
 
 :class:`ViewStyle` says what the server asks for; :data:`PARTICIPANT` is the style a
 participant's view uses (measured side by side with ``python -m bench.view_render``,
-figures there and in the README). The world and its meshes know nothing of it: the viewer
+figures there and in docs/performance.md). The world and its meshes know nothing of it: the viewer
 applies it when it adds the scene (:class:`app.sim.viewer.stream.SceneStream`).
 """
 
@@ -65,7 +65,7 @@ class ViewStyle:
 VISER_DEFAULT = ViewStyle()
 
 #: A participant's view. Measured side by side in chromium's software WebGL on a 2-core
-#: machine at load 5 (``python -m bench.view_render``, medians of 3, README "bench
+#: machine at load 5 (``python -m bench.view_render``, medians of 3, docs/performance.md "bench
 #: client"): viser's default 0.42 frames/s (177 draw calls a frame: every mesh once for
 #: the picture and three times for the shadow cascades); without shadows 0.81; without
 #: the environment map 1.24; without both 2.6; with the Panda's meshes simplified at

@@ -16,7 +16,7 @@
 // Where WebGL runs in software (SwiftShader, llvmpipe: no GPU, or none the browser will use),
 // the view is made cheaper to draw before viser creates its context (the second part, below):
 // a frame of the task scene at full size with antialiasing took hundreds of milliseconds of
-// rasterising there (docs/design.md section 3.1, README "bench client"). That runs in every
+// rasterising there (docs/design.md section 3.1, docs/performance.md "bench client"). That runs in every
 // tab, the experimenter's included.
 (() => {
   "use strict";
@@ -89,7 +89,7 @@
 // A software renderer rasterises every pixel and every antialiasing sample on the CPUs the page's
 // input also needs: without antialiasing, and at half the device pixels per CSS pixel (viser's
 // own `fixedDpr` URL setting, read when its bundle starts), a frame costs several times less
-// (measured one change at a time by `python -m bench.view_render`; figures in the README's
+// (measured one change at a time by `python -m bench.view_render`; figures in docs/performance.md,
 // "bench client"). A GPU is left as it is.
 (() => {
   "use strict";

@@ -2,7 +2,7 @@
 
 In chromium's software WebGL a frame of viser's default scene (shadow cascades, an
 environment map, the Panda's full meshes) took seconds; a participant's view must not
-bring any of that back (app/sim/viewer/style.py, README "bench client"). The browser's
+bring any of that back (app/sim/viewer/style.py, docs/performance.md "bench client"). The browser's
 part (no antialiasing, half the pixels) is checked in tests/app/live/test_view_render.py.
 """
 
