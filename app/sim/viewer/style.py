@@ -64,17 +64,12 @@ class ViewStyle:
 #: what viser draws when the server sets nothing (the code before issue 14's render work)
 VISER_DEFAULT = ViewStyle()
 
-#: A participant's view. Measured side by side in chromium's software WebGL on a 2-core
-#: machine at load 5 (``python -m bench.view_render``, medians of 3, docs/performance.md "bench
-#: client"): viser's default 0.42 frames/s (177 draw calls a frame: every mesh once for
-#: the picture and three times for the shadow cascades); without shadows 0.81; without
-#: the environment map 1.24; without both 2.6; with the Panda's meshes simplified at
-#: 8 mm as well (144k triangles -> 39k) 5.7. Shadows cast only by the hand, the fingers
-#: and the cup still halved the rate (7.1 against 16.6 frames/s with everything else
-#: of a participant's view), so there are none; an ambient light stands in for the
-#: environment's fill. The arm, the fingers, the cup, the bin and the table keep their
-#: colours and smooth shading. The toon material gained 30% (3.4 against 2.6) but its
-#: three flat tones hide the shape of a link: kept standard. view-reporter.js does the
-#: browser's part where the renderer is software (no antialiasing, half the pixels):
-#: 18.7 frames/s in all.
+#: A participant's view: what each change bought was measured one at a time in chromium's
+#: software WebGL (``python -m bench.view_render``; figures in docs/performance.md, "bench
+#: client"). No shadows: even shadows cast only by the hand, the fingers and the cup halved
+#: the frame rate; an ambient light stands in for the environment map's fill. The Panda's
+#: meshes are simplified at 8 mm (144k triangles to 39k). The arm, the fingers, the cup, the
+#: bin and the table keep their colours and smooth shading: the toon material was a little
+#: faster, but its three flat tones hide the shape of a link. view-reporter.js does the
+#: browser's part where the renderer is software (no antialiasing, half the pixels).
 PARTICIPANT = ViewStyle(shadows=False, environment=None, ambient=1.0, simplify_cell=0.008)
