@@ -26,7 +26,7 @@ from typing import Any
 from app.live.errors import InputError, SessionClosedError
 from app.live.input import (
     BUTTONS,
-    ButtonCounts,
+    NO_PRESSES,
     InputMessage,
     PageMessage,
     PingMessage,
@@ -107,10 +107,10 @@ class InputState:
         with self._lock:
             self._hidden = hidden
 
-    def set_page(self, view: bool, input_kind: str, render_fps: float | None, source: int = 0) -> None:
+    def set_page(self, page: PageMessage, source: int = 0) -> None:
         """The report of the page on connection ``source`` (any id, unique per connection)."""
         with self._lock:
-            self._page, self._page_from = PageMessage(view, input_kind, render_fps), source
+            self._page, self._page_from = page, source
 
     def set_rtt(self, rtt_ms: float) -> None:
         with self._lock:
@@ -156,7 +156,7 @@ class InputChannel:
         self._state = state
         self._limiter = RateLimiter(max_messages_per_s)
         self._max_presses = max_presses
-        self._counts = ButtonCounts()
+        self._counts = NO_PRESSES
         self._seq = -1
         self._rebase = False  # the next input's counters are the new baseline (control came back)
         self.closed = False
@@ -190,7 +190,7 @@ class InputChannel:
                 self._state.set_rtt(message.rtt_ms)
             return [pong(message)]
         if isinstance(message, PageMessage):
-            self._state.set_page(message.view, message.input, message.render_fps, self._id)
+            self._state.set_page(message, self._id)
             return []
         assert isinstance(message, VisibilityMessage)
         self._state.set_hidden(message.hidden)

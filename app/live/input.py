@@ -1,4 +1,5 @@
-"""The participant's WebSocket messages: parsing and validation, as pure functions.
+"""The participant's WebSocket messages: pydantic models (one union on ``type``, unknown
+fields refused, numbers finite), parsed once here at the edge, and the pure rules on them.
 
 Client -> server, one JSON object per text (or UTF-8 binary) frame of at most
 :data:`MAX_FRAME_BYTES`::
@@ -41,10 +42,14 @@ codes: ``too_large``, ``bad_encoding``, ``bad_json``, ``not_object``,
 from __future__ import annotations
 
 import json
-import math
 import sys
-from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
+
+from pydantic import (
+    AllowInfNan, BaseModel, ConfigDict, Field, ModelWrapValidatorHandler, PrivateAttr, Strict, StrictBool, StrictInt,
+    TypeAdapter, ValidationError, model_validator,
+)
+from pydantic_core import ErrorDetails
 
 from app.live.errors import InputError
 
@@ -53,64 +58,109 @@ MAX_SEQ = 2 ** 53  # the largest integer a JavaScript number holds exactly
 MAX_CLIENT_MS = 1e15  # client clock values [ms]
 MAX_RTT_MS = 60_000.0
 MAX_COUNT = 2 ** 31 - 1
+MAX_RENDER_FPS = 1000.0
 BUTTONS = ("gripper", "reset", "mode")
 #: bit of each button in a sample's ``buttons`` mask (a press applied in that control step)
 BUTTON_BITS = {"gripper": 1, "reset": 2, "mode": 4}
+InputKind = Literal["gamepad", "keyboard", "none"]
+INPUT_KINDS: tuple[InputKind, ...] = ("gamepad", "keyboard", "none")
+#: the ``type`` of each client message, in the order an error lists them
+MESSAGE_TYPES = ("input", "ping", "visibility", "page")
 
-_FIELDS = {
-    "input": ({"type", "seq", "t", "axes", "buttons"}, set()),
-    "ping": ({"type", "t"}, {"rtt_ms"}),
-    "visibility": ({"type", "hidden"}, set()),
-    "page": ({"type", "view", "input"}, {"render_fps"}),
-}
-INPUT_KINDS = ("gamepad", "keyboard", "none")
-MAX_RENDER_FPS = 1000.0
+# a JSON number that is finite (an int is taken, a bool is not); bounds per field
+Finite = Annotated[float, Strict(), AllowInfNan(False)]
+Count = Annotated[StrictInt, Field(ge=0, le=MAX_COUNT)]
+ClientMs = Annotated[Finite, Field(ge=0.0, le=MAX_CLIENT_MS)]
 
 
-@dataclass(frozen=True)
-class ButtonCounts:
+class _Message(BaseModel):
+    """Base of the messages: immutable, an unknown field is an error."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+
+class ButtonCounts(_Message):
     """Press counters of one input message (each an int in [0, 2**31 - 1])."""
 
-    gripper: int = 0
-    reset: int = 0
-    mode: int = 0
+    gripper: Count
+    reset: Count
+    mode: Count
 
 
-@dataclass(frozen=True)
-class InputMessage:
-    seq: int
-    t: float  # client clock [ms]
-    axes: tuple[float, float]  # (2,) in [-1, 1] after clamping
+NO_PRESSES = ButtonCounts(gripper=0, reset=0, mode=0)
+
+
+class InputMessage(_Message):
+    """The stick and the press counters, 60 times a second."""
+
+    type: Literal["input"] = "input"
+    seq: Annotated[StrictInt, Field(ge=0, le=MAX_SEQ)]
+    t: ClientMs  # client clock [ms]
+    axes: tuple[Finite, Finite]  # (2,) in [-1, 1]: finite values outside it are clamped
     buttons: ButtonCounts
-    clamped: bool = False  # some axis was outside [-1, 1]
+    _clamped: bool = PrivateAttr(False)
+
+    @model_validator(mode="wrap")
+    @classmethod
+    def _clamp(cls, data: Any, handler: ModelWrapValidatorHandler[InputMessage]) -> InputMessage:
+        message = handler(data)
+        stick = tuple(min(max(a, -1.0), 1.0) for a in message.axes)
+        if stick == message.axes:
+            return message
+        clamped = message.model_copy(update={"axes": stick})
+        clamped._clamped = True
+        return clamped
+
+    @property
+    def clamped(self) -> bool:
+        """Some axis was outside [-1, 1] as sent."""
+        return self._clamped
 
 
-@dataclass(frozen=True)
-class PingMessage:
-    t: float  # client clock [ms]
-    rtt_ms: float | None = None  # the client's last measured round trip [ms]
+class PingMessage(_Message):
+    type: Literal["ping"] = "ping"
+    t: ClientMs  # client clock [ms]
+    rtt_ms: Annotated[Finite, Field(ge=0.0, le=MAX_RTT_MS)] | None = None  # the client's last round trip [ms]
 
 
-@dataclass(frozen=True)
-class VisibilityMessage:
-    hidden: bool
+class VisibilityMessage(_Message):
+    type: Literal["visibility"] = "visibility"
+    hidden: StrictBool
 
 
-@dataclass(frozen=True)
-class PageMessage:
+class PageMessage(_Message):
     """What the page reports of itself (see the module docstring)."""
 
-    view: bool  # the 3-D view shows the session's scene
-    input: str  # one of INPUT_KINDS
-    render_fps: float | None = None  # the view's frames per second
+    type: Literal["page"] = "page"
+    view: StrictBool  # the 3-D view shows the session's scene
+    input: InputKind
+    render_fps: Annotated[Finite, Field(ge=0.0, le=MAX_RENDER_FPS)] | None = None  # the view's frames/s
 
 
-ClientMessage = InputMessage | PingMessage | VisibilityMessage | PageMessage
+ClientMessage = Annotated[InputMessage | PingMessage | VisibilityMessage | PageMessage, Field(discriminator="type")]
+_CLIENT_MESSAGE: TypeAdapter[InputMessage | PingMessage | VisibilityMessage | PageMessage] = TypeAdapter(ClientMessage)
+
+_INTEGER = "must be an integer in [0, {hi}]"
+_FINITE = "must be a finite number in [{lo:g}, {hi:g}]"
+#: what a field must be, said in the error for a bad value: field path -> rule
+_RULES = {
+    "seq": _INTEGER.format(hi=MAX_SEQ),
+    "t": _FINITE.format(lo=0.0, hi=MAX_CLIENT_MS),
+    "axes": "must be a list of 2 numbers",
+    "axes[]": _FINITE.format(lo=-1.0, hi=1.0),
+    "buttons": 'must be an object of press counters {"gripper": int, "reset": int, "mode": int}',
+    "buttons.": _INTEGER.format(hi=MAX_COUNT),
+    "rtt_ms": _FINITE.format(lo=0.0, hi=MAX_RTT_MS),
+    "render_fps": _FINITE.format(lo=0.0, hi=MAX_RENDER_FPS),
+    "hidden": "must be true or false",
+    "view": "must be true or false",
+    "input": "must be one of " + ", ".join(INPUT_KINDS),
+}
+_LIST_LENGTH = {"missing", "too_short", "too_long", "tuple_type"}  # a list with a wrong number of items
 
 
 def _refuse_constant(name: str) -> Any:
     raise InputError("bad_json", f"{name} is not allowed: numbers must be finite")
-
 
 #: digits of the largest integer a double holds (about 1.8e308); a longer literal is past it
 _MAX_INT_DIGITS = len(str(int(sys.float_info.max)))
@@ -153,106 +203,50 @@ def decode_frame(raw: str | bytes) -> Any:
         raise InputError("bad_json", "not valid JSON: nested too deeply") from None
 
 
-def _is_number(value: Any) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool)
+def _where(loc: tuple[int | str, ...]) -> tuple[str, str]:
+    """A pydantic error location as the field path a client reads (``buttons.reset``,
+    ``axes[1]``) and the key of its rule in :data:`_RULES`."""
+    if loc[0] == "axes" and len(loc) > 1:
+        return f"axes[{loc[1]}]", "axes[]"
+    if loc[0] == "buttons" and len(loc) > 1:
+        return f"buttons.{loc[1]}", "buttons."
+    return str(loc[0]), str(loc[0])
 
 
-def _is_finite_number(value: Any) -> bool:
-    """A number (not a bool) that is finite; an int of any size counts (math.isfinite would
-    overflow on one past a double's range)."""
-    return _is_number(value) and (isinstance(value, int) or math.isfinite(value))
+def _input_error(kind: str, errors: list[ErrorDetails]) -> InputError:
+    """The first problem a client should fix, as the error it is sent: a missing field,
+    then an unknown one, then a bad value, each naming the field."""
+    def rank(e: ErrorDetails) -> int:
+        return {"missing": 0, "extra_forbidden": 1}.get(e["type"], 2) if len(e["loc"]) == 2 else 3
+
+    error = min(errors, key=rank)  # min keeps pydantic's (the fields') order among equals
+    loc = error["loc"][1:]  # after the message's type, the discriminator's tag
+    where, rule = _where(loc)
+    if rule == "axes[]" and error["type"] in _LIST_LENGTH:  # too few or many items, not one bad
+        return InputError("bad_field", f"axes {_RULES['axes']}")
+    if error["type"] == "extra_forbidden":
+        if rule == "buttons.":
+            return InputError("unknown_field", f"{where} is not a button; buttons are " + ", ".join(BUTTONS))
+        return InputError("unknown_field", f"{kind} message: unknown field {where!r}")
+    if error["type"] == "missing":
+        return InputError("missing_field", f"{where} is missing" if rule == "buttons." else
+                          f"{kind} message: {where} is missing")
+    return InputError("bad_field", f"{where} {_RULES[rule]}")
 
 
-def finite_number(value: Any, where: str, lo: float, hi: float) -> float:
-    """``value`` as a float if it is a finite number (not a bool) in [lo, hi]."""
-    if not _is_finite_number(value) or not lo <= value <= hi:
-        raise InputError("bad_field", f"{where} must be a finite number in [{lo:g}, {hi:g}]")
-    return float(value)
-
-
-def integer(value: Any, where: str, hi: int) -> int:
-    """``value`` if it is an integer (not a bool, not 1.0) in [0, hi]."""
-    if not isinstance(value, int) or isinstance(value, bool) or not 0 <= value <= hi:
-        raise InputError("bad_field", f"{where} must be an integer in [0, {hi}]")
-    return value
-
-
-def parse_axes(value: Any) -> tuple[tuple[float, float], bool]:
-    """(2,) stick clamped to [-1, 1], and whether clamping changed it."""
-    if not isinstance(value, list) or len(value) != 2:
-        raise InputError("bad_field", "axes must be a list of 2 numbers")
-    out = []
-    for i, v in enumerate(value):
-        if not _is_finite_number(v):
-            raise InputError("bad_field", f"axes[{i}] must be a finite number in [-1, 1]")
-        out.append(float(min(max(v, -1.0), 1.0)))  # clamped before float(): a huge int never overflows
-    return (out[0], out[1]), any(o != v for o, v in zip(out, value))
-
-
-def parse_buttons(value: Any) -> ButtonCounts:
-    if not isinstance(value, dict):
-        raise InputError("bad_field", "buttons must be an object of press counters "
-                                      '{"gripper": int, "reset": int, "mode": int}')
-    unknown = sorted(set(value) - set(BUTTONS))
-    if unknown:
-        raise InputError("unknown_field", f"buttons.{unknown[0]} is not a button; buttons are "
-                                          + ", ".join(BUTTONS))
-    counts = {}
-    for name in BUTTONS:
-        if name not in value:
-            raise InputError("missing_field", f"buttons.{name} is missing")
-        counts[name] = integer(value[name], f"buttons.{name}", MAX_COUNT)
-    return ButtonCounts(**counts)
-
-
-def _check_fields(obj: dict[str, Any], kind: str) -> None:
-    required, optional = _FIELDS[kind]
-    for name in sorted(required):
-        if name not in obj:
-            raise InputError("missing_field", f"{kind} message: {name} is missing")
-    extra = sorted(set(obj) - required - optional)
-    if extra:
-        raise InputError("unknown_field", f"{kind} message: unknown field {extra[0]!r}")
-
-
-def parse_message(raw: str | bytes) -> ClientMessage:
+def parse_message(raw: str | bytes) -> InputMessage | PingMessage | VisibilityMessage | PageMessage:
     """One client frame as a message; :class:`InputError` says what is wrong and where."""
     obj = decode_frame(raw)
     if not isinstance(obj, dict):
         raise InputError("not_object", f"message must be a JSON object, got {type(obj).__name__}")
     kind = obj.get("type")
-    if not isinstance(kind, str) or kind not in _FIELDS:
-        known = ", ".join(_FIELDS)
+    if not isinstance(kind, str) or kind not in MESSAGE_TYPES:
         shown = repr(kind)[:40] if kind is not None else "missing"
-        raise InputError("bad_type", f"type must be one of {known}; got {shown}")
-    _check_fields(obj, kind)
-    if kind == "input":
-        axes, clamped = parse_axes(obj["axes"])
-        return InputMessage(seq=integer(obj["seq"], "seq", MAX_SEQ),
-                            t=finite_number(obj["t"], "t", 0.0, MAX_CLIENT_MS),
-                            axes=axes, buttons=parse_buttons(obj["buttons"]), clamped=clamped)
-    if kind == "ping":
-        rtt = obj.get("rtt_ms")
-        return PingMessage(t=finite_number(obj["t"], "t", 0.0, MAX_CLIENT_MS),
-                           rtt_ms=None if rtt is None else finite_number(rtt, "rtt_ms", 0.0, MAX_RTT_MS))
-    if kind == "page":
-        return parse_page(obj)
-    hidden = obj["hidden"]
-    if not isinstance(hidden, bool):
-        raise InputError("bad_field", "hidden must be true or false")
-    return VisibilityMessage(hidden=hidden)
-
-
-def parse_page(obj: dict[str, Any]) -> PageMessage:
-    """A ``page`` message's fields, checked."""
-    if not isinstance(obj["view"], bool):
-        raise InputError("bad_field", "view must be true or false")
-    kind = obj["input"]
-    if not isinstance(kind, str) or kind not in INPUT_KINDS:
-        raise InputError("bad_field", "input must be one of " + ", ".join(INPUT_KINDS))
-    fps = obj.get("render_fps")
-    return PageMessage(view=obj["view"], input=kind,
-                       render_fps=None if fps is None else finite_number(fps, "render_fps", 0.0, MAX_RENDER_FPS))
+        raise InputError("bad_type", f"type must be one of {', '.join(MESSAGE_TYPES)}; got {shown}")
+    try:
+        return _CLIENT_MESSAGE.validate_python(obj)
+    except ValidationError as exc:
+        raise _input_error(kind, exc.errors(include_url=False, include_input=False)) from None
 
 
 def press_delta(previous: ButtonCounts, current: ButtonCounts, cap: int = 4) -> dict[str, int]:

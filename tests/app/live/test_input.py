@@ -9,7 +9,7 @@ import pytest
 
 from app.live.errors import InputError
 from app.live.input import (
-    MAX_FRAME_BYTES, ButtonCounts, InputMessage, PingMessage, RateLimiter, VisibilityMessage, parse_message, pong,
+    MAX_FRAME_BYTES, NO_PRESSES, ButtonCounts, InputMessage, PingMessage, RateLimiter, VisibilityMessage, parse_message, pong,
     press_delta,
 )
 
@@ -31,15 +31,16 @@ def refused(raw) -> InputError:
 
 def test_a_valid_input_message():
     m = parse_message(frame(buttons={"gripper": 2, "reset": 0, "mode": 1}))
-    assert m == InputMessage(seq=1, t=12.5, axes=(0.25, -0.5), buttons=ButtonCounts(2, 0, 1), clamped=False)
+    assert m == InputMessage(seq=1, t=12.5, axes=(0.25, -0.5), buttons=ButtonCounts(gripper=2, reset=0, mode=1))
+    assert not m.clamped
     assert parse_message(frame().encode()) == parse_message(frame())  # UTF-8 binary frames too
 
 
 def test_ping_and_visibility():
     ping = parse_message('{"type": "ping", "t": 5, "rtt_ms": 18.5}')
-    assert ping == PingMessage(5.0, 18.5) and pong(ping) == {"type": "pong", "t": 5.0}
-    assert parse_message('{"type": "ping", "t": 5}') == PingMessage(5.0, None)
-    assert parse_message('{"type": "visibility", "hidden": true}') == VisibilityMessage(True)
+    assert ping == PingMessage(t=5.0, rtt_ms=18.5) and pong(ping) == {"type": "pong", "t": 5.0}
+    assert parse_message('{"type": "ping", "t": 5}') == PingMessage(t=5.0)
+    assert parse_message('{"type": "visibility", "hidden": true}') == VisibilityMessage(hidden=True)
     assert refused('{"type": "visibility", "hidden": 1}').message == "hidden must be true or false"
     assert refused('{"type": "ping", "t": 5, "rtt_ms": -1}').message == "rtt_ms must be a finite number in [0, 60000]"
 
@@ -163,10 +164,10 @@ def test_finite_axes_outside_the_range_are_clamped():
 
 
 def test_press_counters_give_presses_and_may_not_go_down():
-    assert press_delta(ButtonCounts(1, 0, 2), ButtonCounts(2, 0, 2)) == {"gripper": 1, "reset": 0, "mode": 0}
-    assert press_delta(ButtonCounts(), ButtonCounts(100, 0, 0), cap=4)["gripper"] == 4
+    assert press_delta(ButtonCounts(gripper=1, reset=0, mode=2), ButtonCounts(gripper=2, reset=0, mode=2)) == {"gripper": 1, "reset": 0, "mode": 0}
+    assert press_delta(NO_PRESSES, ButtonCounts(gripper=100, reset=0, mode=0), cap=4)["gripper"] == 4
     with pytest.raises(InputError) as info:
-        press_delta(ButtonCounts(3, 0, 0), ButtonCounts(1, 0, 0))
+        press_delta(ButtonCounts(gripper=3, reset=0, mode=0), ButtonCounts(gripper=1, reset=0, mode=0))
     assert info.value.code == "bad_counter"
     assert info.value.message == ("buttons.gripper went down from 3 to 1: press counters only increase "
                                   "within a connection")

@@ -147,7 +147,7 @@ def test_a_slow_page_and_stale_input_are_warned_once_per_crossing():
     assert health.warnings() == ["render_fps"]
     for i in range(MIN_SAMPLES):
         health.sample(i % 10 == 0)  # 10% stale
-    events = health.page(PageMessage(True, "gamepad", 50.0), 2.0, running=True)
+    events = health.page(PageMessage(view=True, input="gamepad", render_fps=50.0), 2.0, running=True)
     assert events == [("page_warning", {"kind": "stale_input", "value": 0.1, "limit": 0.05})]
     assert health.stats()["stale_share"] == 0.1 and health.warnings() == ["stale_input"]
     assert health.page(slow, 3.0, running=True) == []  # within repeat_s of the last render warning
