@@ -21,7 +21,7 @@ import time
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Protocol
 
 from app.live.errors import InputError, SessionClosedError
 from app.live.input import (
@@ -144,6 +144,23 @@ class InputState:
                                  errors, self.refused, self.dropped, self._received_at, self._page)
 
 
+class InputTarget(Protocol):
+    """What an :class:`InputChannel` writes to: an :class:`InputState`, or a worker's
+    stand-in for one (:class:`app.live.pipe.RemoteInputState`), which sends each write on."""
+
+    closed: bool
+
+    def clock(self) -> float: ...
+    def set_input(self, stick: tuple[float, float], presses: dict[str, int], now: float) -> None: ...
+    def refuse(self, error: InputError, zero_stick: bool = True) -> None: ...
+    def drop(self, warn: InputError | None) -> None: ...
+    def set_hidden(self, hidden: bool) -> None: ...
+    def set_page(self, page: PageMessage, source: int = 0) -> None: ...
+    def set_rtt(self, rtt_ms: float) -> None: ...
+    def release(self, source: int = 0) -> None: ...
+    def hand_over(self, source: int = 0) -> None: ...
+
+
 _CONNECTIONS = itertools.count(1)  # ids of connections, for whose page a report is
 
 
@@ -152,7 +169,7 @@ class InputChannel:
     thread, e.g. the WebSocket handler) and send back what it returns; :meth:`close`
     when the connection ends."""
 
-    def __init__(self, state: InputState, max_messages_per_s: float = 240.0, max_presses: int = 4) -> None:
+    def __init__(self, state: InputTarget, max_messages_per_s: float = 240.0, max_presses: int = 4) -> None:
         self._state = state
         self._limiter = RateLimiter(max_messages_per_s)
         self._max_presses = max_presses
@@ -226,7 +243,7 @@ class InputChannel:
             self._counts, self._rebase = message.buttons, False
         presses = press_delta(self._counts, message.buttons, self._max_presses)
         self._counts, self._seq = message.buttons, message.seq
-        self._state.set_input(message.axes, presses, now)
+        self._state.set_input(message.stick, presses, now)
         return []
 
     def close(self) -> None:

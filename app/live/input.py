@@ -46,8 +46,7 @@ import sys
 from typing import Annotated, Any, Literal
 
 from pydantic import (
-    AllowInfNan, BaseModel, ConfigDict, Field, ModelWrapValidatorHandler, PrivateAttr, Strict, StrictBool, StrictInt,
-    TypeAdapter, ValidationError, model_validator,
+    AllowInfNan, BaseModel, ConfigDict, Field, Strict, StrictBool, StrictInt, TypeAdapter, ValidationError,
 )
 from pydantic_core import ErrorDetails
 
@@ -96,25 +95,20 @@ class InputMessage(_Message):
     type: Literal["input"] = "input"
     seq: Annotated[StrictInt, Field(ge=0, le=MAX_SEQ)]
     t: ClientMs  # client clock [ms]
-    axes: tuple[Finite, Finite]  # (2,) in [-1, 1]: finite values outside it are clamped
+    axes: tuple[Finite, Finite]  # (2,) as sent: finite, perhaps outside [-1, 1] (see stick)
     buttons: ButtonCounts
-    _clamped: bool = PrivateAttr(False)
 
-    @model_validator(mode="wrap")
-    @classmethod
-    def _clamp(cls, data: Any, handler: ModelWrapValidatorHandler[InputMessage]) -> InputMessage:
-        message = handler(data)
-        stick = tuple(min(max(a, -1.0), 1.0) for a in message.axes)
-        if stick == message.axes:
-            return message
-        clamped = message.model_copy(update={"axes": stick})
-        clamped._clamped = True
-        return clamped
+    @property
+    def stick(self) -> tuple[float, float]:
+        """(2,) the axes clamped to [-1, 1]: what moves the robot. (A property, not a
+        validator: it costs nothing when unused, and a validator doubled the parse.)"""
+        x, y = self.axes
+        return min(max(x, -1.0), 1.0), min(max(y, -1.0), 1.0)
 
     @property
     def clamped(self) -> bool:
-        """Some axis was outside [-1, 1] as sent."""
-        return self._clamped
+        """Some axis was outside [-1, 1]."""
+        return self.stick != self.axes
 
 
 class PingMessage(_Message):

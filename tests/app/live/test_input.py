@@ -159,7 +159,7 @@ def test_oversized_frames_are_refused_unread():
 
 def test_finite_axes_outside_the_range_are_clamped():
     m = parse_message(frame(axes=[2.5, -1e300]))
-    assert m.axes == (1.0, -1.0) and m.clamped
+    assert m.stick == (1.0, -1.0) and m.clamped and m.axes == (2.5, -1e300)
     assert not parse_message(frame(axes=[1, -1])).clamped
 
 

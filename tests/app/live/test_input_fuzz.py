@@ -62,8 +62,8 @@ frames = (near_valid() | any_axes | json_values.map(json.dumps) | st.text(max_si
 
 def _check_message(message) -> None:
     if isinstance(message, InputMessage):
-        assert len(message.axes) == 2
-        assert all(isinstance(a, float) and math.isfinite(a) and -1.0 <= a <= 1.0 for a in message.axes)
+        assert len(message.axes) == 2 and all(isinstance(a, float) and math.isfinite(a) for a in message.axes)
+        assert all(isinstance(a, float) and math.isfinite(a) and -1.0 <= a <= 1.0 for a in message.stick)
         assert isinstance(message.seq, int) and 0 <= message.seq <= MAX_SEQ
         for name in ("gripper", "reset", "mode"):
             value = getattr(message.buttons, name)
@@ -105,7 +105,7 @@ def test_a_refused_frame_never_moves_the_stick(raw):
         assert replies and replies[0]["type"] == "error"
         return
     if isinstance(message, InputMessage) and message.seq > 0:
-        assert snap.stick == message.axes
+        assert snap.stick == message.stick
     elif isinstance(message, InputMessage):
         assert snap.stick == (0.3, -0.2)  # an old sequence number: ignored
     else:
