@@ -17,11 +17,11 @@ from app.live.errors import (
 )
 from app.live.registry import LiveSessions
 from app.live.runtime import RuntimeConfig, SessionRuntime
-from app.live.sinks import SampleSink, SampleWriterSink
+from app.live.sinks import SampleSink
 from app.live.trial import TrialSummary
 
 __all__ = [
     "Condition", "ControllerFactory", "InputChannel", "LiveSessions", "RuntimeConfig", "SampleSink",
-    "SampleWriterSink", "SessionRuntime", "TrialSummary", "mode_label",
+    "SessionRuntime", "TrialSummary", "mode_label",
     "LiveError", "InputError", "ConditionError", "TrialError", "SessionClosedError", "TooManySessionsError",
 ]

@@ -396,7 +396,7 @@ class SessionRuntime(LiveSession):
                 self._emit("subtask", {"name": event.name, "t": round(t, 4)})
         flags = sample_flags(world, stale)
         if self._sink is not None:
-            self._guard("sink", self._sink.append, self._sample(trial.trial_id, t, stick, buttons, qdot, flags))
+            self._guard("sink", self._sink.append, trial.trial_id, self._sample(t, stick, buttons, qdot, flags))
         trial.samples += 1
         trial.stale_samples += stale
         self.page_health.sample(stale)

@@ -1,14 +1,12 @@
-"""One sample per control step of a running trial, as the loop hands it to its sink
-(the format is described in :mod:`app.live.sinks`)."""
+"""One sample per control step of a running trial (:class:`app.sample.Sample`), as the loop
+hands it to its sink."""
 
 from __future__ import annotations
-
-from typing import Any
 
 import mujoco
 import numpy as np
 
-from app.live.sinks import FLAG_GRIPPER_CLOSED, FLAG_RESETTING, FLAG_STALE_INPUT
+from app.sample import FLAG_GRIPPER_CLOSED, FLAG_RESETTING, FLAG_STALE_INPUT, Sample
 from app.sim.world import World
 
 
@@ -20,22 +18,20 @@ def sample_flags(world: World, stale: bool) -> int:
 
 
 class SampleBuilder:
-    """Reads a world after its control step into a fresh sample dict (arrays copied)."""
+    """Reads a world after its control step into a fresh :class:`Sample` (arrays copied)."""
 
     def __init__(self, world: World) -> None:
         self.world = world
         self._cup = world.model.body("cup").id
 
-    def __call__(self, trial_id: int, t: float, stick: np.ndarray, buttons: int, qdot: np.ndarray,
-                 flags: int) -> dict[str, Any]:
-        """trial_id; t: trial time [s]; stick (2,) applied; buttons: presses applied (bit
-        mask); qdot (7,) commanded [rad/s]; flags: :func:`sample_flags`."""
+    def __call__(self, t: float, stick: np.ndarray, buttons: int, qdot: np.ndarray, flags: int) -> Sample:
+        """t: trial time [s]; stick (2,) applied; buttons: presses applied (bit mask); qdot (7,)
+        commanded [rad/s]; flags: :func:`sample_flags`."""
         w = self.world
         d = w.data
         quat = np.empty(4)
         mujoco.mju_mat2Quat(quat, d.site_xmat[w.ee_site])
-        return {"trial_id": trial_id, "t": t, "stick_x": float(stick[0]), "stick_y": float(stick[1]),
-                "buttons": buttons, "q": w.joint_positions(), "qdot_cmd": np.array(qdot, dtype=np.float64),
-                "ee_pos": d.site_xpos[w.ee_site].copy(), "ee_quat": quat,
-                "cup_pos": d.xpos[self._cup].copy(), "cup_quat": d.xquat[self._cup].copy(), "flags": flags,
-                "gripper_m": w.gripper_opening()}
+        return Sample(t=t, stick=(float(stick[0]), float(stick[1])), buttons=buttons, q=w.joint_positions(),
+                      qd_cmd=np.array(qdot, dtype=np.float64), ee_pos=d.site_xpos[w.ee_site].copy(), ee_quat=quat,
+                      cup_pos=d.xpos[self._cup].copy(), cup_quat=d.xquat[self._cup].copy(), flags=flags,
+                      gripper_m=w.gripper_opening())

@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from app.sample import Sample
 from app.sim.demo_file import Trajectory, read_demo_file, write_demo_file
 
 MAX_RECORDING_S = 600.0  # one recording may last up to 10 minutes
@@ -45,11 +46,11 @@ class RecordingSink:
     t: list[float] = field(default_factory=list)
     lock: threading.Lock = field(default_factory=threading.Lock)
 
-    def append(self, sample: dict[str, Any]) -> None:  # the loop thread: no I/O
+    def append(self, trial_id: int, sample: Sample) -> None:  # the loop thread: no I/O
         with self.lock:
-            self.q.append(sample["q"])
-            self.gripper.append(float(sample.get("gripper_m", 0.0)))
-            self.t.append(float(sample["t"]))
+            self.q.append(np.asarray(sample.q))
+            self.gripper.append(float(sample.gripper_m or 0.0))
+            self.t.append(float(sample.t))
 
     def take(self, events: dict[str, float | None], control_hz: float) -> Trajectory | None:
         """The recording so far at :data:`RECORD_HZ` (None if too short), and clear it."""

@@ -31,7 +31,6 @@ from app.live.heap import freeze_long_lived
 from app.live.registry import LiveSessions
 from app.live.runtime import SessionRuntime
 from app.live.session import LiveSession
-from app.live.sinks import SampleWriterSink
 from app.live.trial import ClockPolicy, TrialSummary
 from app.live.worker import WorkerSessionRuntime
 from app.services.abandoned import AbandonPolicy, PageAbsence
@@ -83,7 +82,7 @@ class LiveHub:
         if special is not None:
             return special()
         pid = self._owner[key]
-        reports = dict(sink=SampleWriterSink(self.samples),
+        reports = dict(sink=self.samples,
                        on_event=lambda kind, payload: self._queue_event(pid, kind, payload),
                        on_trial_end=lambda summary: self._worker.submit(self._store_trial_end, pid, summary),
                        name=key[:8])

@@ -21,7 +21,7 @@ from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from datetime import datetime
 from enum import StrEnum
-from typing import TYPE_CHECKING, Any, NamedTuple
+from typing import TYPE_CHECKING, Any
 
 from sqlalchemy import Connection, RowMapping, func, select
 from sqlalchemy.dialects import postgresql, sqlite
@@ -32,6 +32,7 @@ from app.db.base import utcnow
 from app.db.models import (
     SAMPLE_INT_COLUMNS, SAMPLE_VALUE_COLUMNS, ConditionRun, Participant, Trial, TrialSample,
 )
+from app.sample import Sample, sample_values
 from app.storage.errors import (
     InvalidValueError, SamplesNotWrittenError, StorageError, first_line,
 )
@@ -41,29 +42,9 @@ if TYPE_CHECKING:  # app.db.engine imports app.storage.errors: no runtime import
 
 log = logging.getLogger(__name__)
 
-_VALUES = len(SAMPLE_VALUE_COLUMNS)  # 33 values per sample
 #: the columns of a stored sample, in the order :func:`iter_samples` gives them
 SAMPLE_COLUMNS: tuple[str, ...] = ("trial_id", "seq", *SAMPLE_VALUE_COLUMNS)
 _INT_AT = tuple(i for i, name in enumerate(SAMPLE_VALUE_COLUMNS) if name in SAMPLE_INT_COLUMNS)
-
-
-class Sample(NamedTuple):
-    """One control step of a trial, as the control loop records it.
-
-    Pass fresh sequences (tuples, or arrays not reused by the loop): they are
-    unpacked when appended, but their elements are converted later.
-    """
-
-    t: float  #: time since the trial started [s]
-    stick: Sequence[float]  #: (2,) stick axes x, y in [-1, 1]
-    buttons: int  #: bit mask of the pressed buttons
-    q: Sequence[float]  #: (7,) joint positions [rad]
-    qd_cmd: Sequence[float]  #: (7,) commanded joint velocities [rad/s]
-    ee_pos: Sequence[float]  #: (3,) end-effector position, world frame [m]
-    ee_quat: Sequence[float]  #: (4,) end-effector orientation, unit quaternion (w, x, y, z)
-    cup_pos: Sequence[float]  #: (3,) cup position, world frame [m]
-    cup_quat: Sequence[float]  #: (4,) cup orientation, unit quaternion (w, x, y, z)
-    flags: int = 0  #: bit mask of the loop's flags (input stale, page hidden, ...)
 
 
 class WriterState(StrEnum):
@@ -147,16 +128,15 @@ class SampleWriter:
 
     def append(self, trial_id: int, sample: Sample) -> None:
         """Queue one sample of trial ``trial_id``; never touches the database, never waits for it.
+        A writer is a loop's sample sink (:class:`app.live.sinks.SampleSink`) as it is.
 
         Raises :class:`InvalidValueError` for a sample of the wrong shape and
         :class:`StorageError` after :meth:`close`.
         """
-        row = (sample.t, *sample.stick, sample.buttons, *sample.q, *sample.qd_cmd,
-               *sample.ee_pos, *sample.ee_quat, *sample.cup_pos, *sample.cup_quat, sample.flags)
-        if len(row) != _VALUES:
-            raise InvalidValueError(
-                f"a sample has {_VALUES} values (stick 2, q 7, qd_cmd 7, poses 3 + 4 twice); "
-                f"got {len(row)}")
+        try:
+            row = sample_values(sample)
+        except ValueError as exc:
+            raise InvalidValueError(f"{exc} (trial {trial_id})") from None
         with self._lock:
             if self._closing:
                 raise StorageError("the sample writer is closed")

@@ -10,7 +10,8 @@ blobs. The key is (trial_id, seq): ``seq`` numbers the samples of a trial
 
 Units: t [s] since the trial started; stick in [-1, 1]; joint positions q [rad];
 commanded joint velocities qd_cmd [rad/s]; positions [m] and unit quaternions
-(w, x, y, z) in the world frame; buttons and flags are bit masks.
+(w, x, y, z) in the world frame; buttons and flags are bit masks. The columns are those of
+:class:`app.sample.Sample` (checked below); the migrations are their history.
 """
 
 from __future__ import annotations
@@ -19,19 +20,9 @@ from sqlalchemy import Double, ForeignKey, Index
 from sqlalchemy.orm import Mapped, mapped_column
 
 from app.db.base import Base
+from app.sample import SAMPLE_INT_COLUMNS, SAMPLE_VALUE_COLUMNS
 
-#: the value columns of a sample, in the order of a sample row (after trial_id and seq)
-SAMPLE_VALUE_COLUMNS: tuple[str, ...] = (
-    "t", "stick_x", "stick_y", "buttons",
-    *(f"q{i}" for i in range(1, 8)),
-    *(f"qd_cmd{i}" for i in range(1, 8)),
-    "ee_x", "ee_y", "ee_z", "ee_qw", "ee_qx", "ee_qy", "ee_qz",
-    "cup_x", "cup_y", "cup_z", "cup_qw", "cup_qx", "cup_qy", "cup_qz",
-    "flags",
-)
-#: the columns that hold integers (bit masks); every other value column is a float
-SAMPLE_INT_COLUMNS = frozenset({"buttons", "flags"})
-
+__all__ = ["SAMPLE_INT_COLUMNS", "SAMPLE_VALUE_COLUMNS", "TrialSample"]
 
 class TrialSample(Base):
     """One sample of a trial's time series (see the module docstring for units)."""
@@ -75,3 +66,8 @@ class TrialSample(Base):
     cup_qy: Mapped[float] = mapped_column(Double)
     cup_qz: Mapped[float] = mapped_column(Double)
     flags: Mapped[int] = mapped_column(default=0)
+
+
+_TABLE_VALUES = tuple(c.name for c in TrialSample.__table__.columns)[2:]  # after trial_id, seq
+if _TABLE_VALUES != SAMPLE_VALUE_COLUMNS:  # pragma: no cover - a mistake in this file or in app.sample
+    raise RuntimeError(f"the samples table's columns {_TABLE_VALUES} are not app.sample's {SAMPLE_VALUE_COLUMNS}")

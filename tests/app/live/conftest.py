@@ -17,19 +17,20 @@ import pytest
 from app.live.errors import SessionClosedError
 from app.live.runtime import SessionRuntime
 from app.pilot.page_input import FrameClock
+from app.sample import Sample
 
 
 class ListSink:
-    """The trivial sample sink: keeps every sample in a list."""
+    """The trivial sample sink: keeps every (trial_id, sample) in a list."""
 
     def __init__(self) -> None:
-        self.samples: list[dict[str, Any]] = []
+        self.samples: list[tuple[int, Sample]] = []
 
-    def append(self, sample: dict[str, Any]) -> None:
-        self.samples.append(sample)
+    def append(self, trial_id: int, sample: Sample) -> None:
+        self.samples.append((trial_id, sample))
 
-    def of_trial(self, trial_id: int) -> list[dict[str, Any]]:
-        return [s for s in list(self.samples) if s["trial_id"] == trial_id]
+    def of_trial(self, trial_id: int) -> list[Sample]:
+        return [s for t, s in list(self.samples) if t == trial_id]
 
 
 class EventLog:
@@ -121,9 +122,9 @@ def wait_until(predicate: Callable[[], bool], timeout: float = 5.0, what: str = 
         time.sleep(0.005)
 
 
-def ee_positions(samples: list[dict[str, Any]]) -> np.ndarray:
+def ee_positions(samples: list[Sample]) -> np.ndarray:
     """(N, 3) end-effector positions of samples [m]."""
-    return np.array([s["ee_pos"] for s in samples]).reshape(-1, 3)
+    return np.array([s.ee_pos for s in samples]).reshape(-1, 3)
 
 
 @contextmanager

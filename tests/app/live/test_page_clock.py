@@ -43,7 +43,7 @@ def test_the_clock_waits_for_a_page_that_shows_the_view_and_has_a_controller(rt,
         assert rt.status()["t_left"] < 9.7
         (started,) = log.of("clock_start")
         assert 0.9 < started["waited_s"] < 3.0
-        assert sink.of_trial(1) and sink.of_trial(1)[0]["t"] < 0.1  # samples start with the clock
+        assert sink.of_trial(1) and sink.of_trial(1)[0].t < 0.1  # samples start with the clock
         assert not rt.world.gripper_closed
     finally:
         channel.close()

@@ -58,7 +58,7 @@ def test_the_stick_moves_the_end_effector_and_a_centred_stick_holds_it(rt, chann
     with StickFeeder(channel, lambda t: (1.0, 0.0)):  # translate XY: +x in the world
         time.sleep(0.5)
     pushed = sink.of_trial(2)
-    dx = pushed[-1]["ee_pos"][0] - pushed[0]["ee_pos"][0]
+    dx = pushed[-1].ee_pos[0] - pushed[0].ee_pos[0]
     assert dx > 0.03  # about 0.15 m/s at full deflection
     with StickFeeder(channel, lambda t: (0.0, 0.0)):
         time.sleep(SETTLE_S)
@@ -73,14 +73,14 @@ def test_stale_input_stops_the_robot(rt, channel, live):
     channel.receive(input_frame(1, (1.0, 0.0)))  # one message, then the page falls silent
     time.sleep(0.25 + SETTLE_S + 0.3)
     samples = sink.of_trial(3)
-    fresh = [s for s in samples if not s["flags"] & 4]
-    stale = [s for s in samples if s["flags"] & 4]
+    fresh = [s for s in samples if not s.flags & 4]
+    stale = [s for s in samples if s.flags & 4]
     assert moved(fresh) > 0.005  # it moved while the input was fresh (250 ms)
     # 250 ms at 60 Hz is 15 ticks; a loop catching up after a stall of the machine runs a few
     # more in that time (each tick judges the input's age on the clock)
     assert 13 <= len(fresh) <= 24
-    assert all(s["stick_x"] == 0.0 and not np.any(s["qdot_cmd"]) for s in stale)  # stopped at once
-    late = [s for s in stale if s["t"] > fresh[-1]["t"] + SETTLE_S]
+    assert all(s.stick[0] == 0.0 and not np.any(s.qd_cmd) for s in stale)  # stopped at once
+    late = [s for s in stale if s.t > fresh[-1].t + SETTLE_S]
     assert len(late) > 10 and moved(late) < STILL_M, "the arm still moved after the input went stale"
 
 
@@ -95,7 +95,7 @@ def test_a_hidden_page_counts_as_a_centred_stick(rt, channel, live):
         time.sleep(0.3)
         hidden = sink.of_trial(4)[n:]
         channel.receive(json.dumps({"type": "visibility", "hidden": False}))
-    assert hidden and all(s["flags"] & 4 and s["stick_x"] == 0.0 for s in hidden)
+    assert hidden and all(s.flags & 4 and s.stick[0] == 0.0 for s in hidden)
     assert moved(hidden) < STILL_M
 
 
@@ -109,7 +109,7 @@ def test_invalid_input_never_moves_the_robot(rt, channel, live):
         time.sleep(1 / 60)
     samples = sink.of_trial(5)
     assert len(samples) > 20 and moved(samples) < STILL_M
-    assert all(s["stick_x"] == 0.0 and s["flags"] & 4 for s in samples)
+    assert all(s.stick[0] == 0.0 and s.flags & 4 for s in samples)
     (event,) = log.of("input_error")  # one event a second at most, however much garbage arrives
     assert event == {"code": "bad_json", "message": "Infinity is not allowed: numbers must be finite",
                      "suppressed": 0}
@@ -119,7 +119,7 @@ def test_invalid_input_never_moves_the_robot(rt, channel, live):
     channel.receive(input_frame(10 ** 6, (1.0, "far")))
     n = len(sink.samples)
     time.sleep(0.1)
-    assert all(s["stick_x"] == 0.0 for s in sink.of_trial(5)[n + 1:])
+    assert all(s.stick[0] == 0.0 for s in sink.of_trial(5)[n + 1:])
     assert rt.stats()["input_refused"] >= 20
 
 
@@ -148,14 +148,14 @@ def test_the_trial_ends_by_itself_and_the_robot_stops(rt, channel, live):
     samples = sink.of_trial(6)
     given_up = rt.stats()["skipped"] - skipped
     assert summary.samples == len(samples) and 57 <= len(samples) + given_up <= 63 and len(samples) > 45
-    t = np.array([s["t"] for s in samples])
+    t = np.array([s.t for s in samples])
     assert np.median(np.diff(t)) == pytest.approx(1 / 60, rel=0.1) and t[0] < 0.02
     s = samples[10]
-    assert {k: np.shape(v) for k, v in s.items()} == {
-        "trial_id": (), "t": (), "stick_x": (), "stick_y": (), "buttons": (), "q": (7,), "qdot_cmd": (7,),
+    assert {k: np.shape(v) for k, v in s._asdict().items()} == {
+        "t": (), "stick": (2,), "buttons": (), "q": (7,), "qd_cmd": (7,),
         "ee_pos": (3,), "ee_quat": (4,), "cup_pos": (3,), "cup_quat": (4,), "flags": (), "gripper_m": ()}
-    assert s["stick_x"] == 1.0 and np.abs(s["qdot_cmd"]).max() > 0
-    assert np.linalg.norm(s["ee_quat"]) == pytest.approx(1.0)
+    assert s.stick[0] == 1.0 and np.abs(s.qd_cmd).max() > 0
+    assert np.linalg.norm(s.ee_quat) == pytest.approx(1.0)
 
 
 def test_buttons_toggle_the_gripper_reset_the_arm_and_switch_the_mode(rt, channel, live):
@@ -175,9 +175,9 @@ def test_buttons_toggle_the_gripper_reset_the_arm_and_switch_the_mode(rt, channe
         assert rt.status()["mode"] == "translate XZ"
         time.sleep(0.05)  # the sample of that control step
     samples = sink.of_trial(7)
-    assert sum(bool(s["buttons"] & 1) for s in samples) == 2 and sum(bool(s["buttons"] & 2) for s in samples) == 1
-    assert any(s["flags"] & 1 for s in samples)  # the arm was resetting
-    assert any(s["flags"] & 2 for s in samples) and not samples[-1]["flags"] & 2  # closed, then open again
+    assert sum(bool(s.buttons & 1) for s in samples) == 2 and sum(bool(s.buttons & 2) for s in samples) == 1
+    assert any(s.flags & 1 for s in samples)  # the arm was resetting
+    assert any(s.flags & 2 for s in samples) and not samples[-1].flags & 2  # closed, then open again
     rt.abort().result(2)
     summary = log.wait_summary()
     assert (summary.reason, summary.resets, summary.gripper_toggles, summary.mode_switches) == ("aborted", 1, 2, 1)
@@ -240,7 +240,7 @@ class Broken:
     seconds_per_step = 0.05
     state_dim = 7
 
-    def append(self, sample):
+    def append(self, trial_id, sample):
         raise OSError("disk full")
 
     def on_event(self, kind, payload):

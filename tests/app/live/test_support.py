@@ -1,4 +1,4 @@
-"""Small parts of the live runtime: the sample sink adapter to the storage layer's writer,
+"""Small parts of the live runtime: a sample's columns,
 the per-thread BLAS setting, the tick timer and the trial clock."""
 
 from __future__ import annotations
@@ -12,34 +12,27 @@ import pytest
 from app.live.threads import loaded_openblas, realtime_here, single_thread_blas_here
 from app.live.timing import TickTimer
 from app.live.trial import TrialClock
+from app.sample import SAMPLE_VALUE_COLUMNS, Sample, sample_values
 
 
-def sample(trial_id: int = 3) -> dict:
-    return {"trial_id": trial_id, "t": 0.5, "stick_x": 0.25, "stick_y": -1.0, "buttons": 5,
-            "q": np.arange(7.0), "qdot_cmd": np.ones(7), "ee_pos": np.array([0.1, 0.2, 0.3]),
-            "ee_quat": np.array([1.0, 0, 0, 0]), "cup_pos": np.zeros(3), "cup_quat": np.array([0, 1.0, 0, 0]),
-            "flags": 6}
+def sample() -> Sample:
+    return Sample(t=0.5, stick=(0.25, -1.0), buttons=5, q=np.arange(7.0), qd_cmd=np.ones(7),
+                  ee_pos=np.array([0.1, 0.2, 0.3]), ee_quat=np.array([1.0, 0, 0, 0]), cup_pos=np.zeros(3),
+                  cup_quat=np.array([0, 1.0, 0, 0]), flags=6, gripper_m=0.04)
 
 
-def test_samples_reach_a_storage_writer_as_its_sample_rows():
-    storage = pytest.importorskip("app.storage.samples")
-    from app.live import SampleWriterSink
+def test_a_loop_sample_s_values_land_in_the_columns_named_for_them():
+    row = dict(zip(SAMPLE_VALUE_COLUMNS, sample_values(sample()), strict=True))
+    assert (row["t"], row["stick_x"], row["stick_y"], row["buttons"], row["flags"]) == (0.5, 0.25, -1.0, 5, 6)
+    assert [row[f"q{i}"] for i in range(1, 8)] == list(range(7)) and row["qd_cmd7"] == 1.0
+    assert (row["ee_z"], row["ee_qw"], row["cup_qx"]) == (0.3, 1.0, 1.0)
 
-    class Writer:
-        def __init__(self):
-            self.rows = []
 
-        def append(self, trial_id, row):
-            self.rows.append((trial_id, row))
-
-    writer = Writer()
-    SampleWriterSink(writer).append(sample())
-    ((trial_id, row),) = writer.rows
-    assert trial_id == 3 and isinstance(row, storage.Sample)
-    assert (row.t, tuple(row.stick), row.buttons, row.flags) == (0.5, (0.25, -1.0), 5, 6)
-    np.testing.assert_array_equal(row.q, np.arange(7.0))
-    np.testing.assert_array_equal(row.qd_cmd, np.ones(7))
-    np.testing.assert_array_equal(row.cup_quat, [0, 1.0, 0, 0])
+def test_a_sample_of_the_wrong_shape_says_which_field():
+    with pytest.raises(ValueError, match="a sample's ee_quat has 4 values; got 3"):
+        sample_values(sample()._replace(ee_quat=(1.0, 0.0, 0.0)))
+    with pytest.raises(ValueError, match="a sample's stick has 2 values; got a float"):
+        sample_values(sample()._replace(stick=0.5))
 
 
 def test_blas_is_made_single_threaded_for_the_calling_thread_only():

@@ -43,7 +43,7 @@ def test_a_trial_in_a_worker_delivers_its_samples_before_its_end(worker):
     samples = sink.of_trial(11)
     # all of the trial's samples were in the sink when its end was reported
     assert len(samples) == summary.samples >= 0.8 * 60 * 1.5
-    moved = max(abs(s["q"] - samples[0]["q"]).max() for s in samples)
+    moved = max(abs(s.q - samples[0].q).max() for s in samples)
     assert moved > 0.01  # the stick drove the arm, through the map the worker loaded
     assert log.kinds()[0] == "trial_start" and "trial_end" in log.kinds()
     stats = worker.stats()
@@ -65,8 +65,8 @@ def test_bad_input_is_refused_in_the_server_and_never_moves_the_arm(worker):
     assert len(replies) == 4 and all(r["type"] == "error" for r in replies)
     log.wait_summary(timeout=10)
     samples = sink.of_trial(12)
-    assert samples and all(s["stick_x"] == 0.0 and s["stick_y"] == 0.0 for s in samples)
-    assert max(abs(s["q"] - samples[0]["q"]).max() for s in samples) < 1e-3
+    assert samples and all(s.stick[0] == 0.0 and s.stick[1] == 0.0 for s in samples)
+    assert max(abs(s.q - samples[0].q).max() for s in samples) < 1e-3
 
 
 def test_commands_and_their_errors_come_back_through_the_future(worker):

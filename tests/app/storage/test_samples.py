@@ -86,7 +86,7 @@ def test_samples_come_back_one_row_per_sample_in_order(database, session, trial)
 
 def test_a_sample_of_the_wrong_shape_is_refused_at_once(database, trial):
     with SampleWriter(database) as writer:
-        with pytest.raises(storage.InvalidValueError, match="a sample has 33 values .* got 32"):
+        with pytest.raises(storage.InvalidValueError, match=r"a sample's q has 7 values; got 6 \(trial \d+\)"):
             writer.append(trial.id, make_sample(0)._replace(q=(0.0,) * 6))
 
 
