@@ -8,10 +8,13 @@ loop, viser server) in a child process started with ``spawn`` and talks to it
 over one duplex pipe:
 
 - to the worker: the participant's input (the :class:`InputChannel` parses and
-  validates each frame here, in the server; only the accepted calls on the input
-  state cross), the trial commands and the requests for loop statistics;
+  validates each frame here, in the server; only its accepted writes to the input
+  state cross, each as its typed update), the trial commands and the requests for
+  loop statistics;
 - from the worker, in order, every ``BATCH_PERIOD_S`` or at once after an event:
   the samples, events and trial ends the loop reported, and its status.
+
+Every message is a pydantic model of :mod:`app.live.pipe`.
 
 Order matters: a trial's samples reach the sink before its end reaches
 ``on_trial_end``, so the end is stored after the samples, as in one process. The
@@ -40,7 +43,7 @@ import queue
 import select
 import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from concurrent.futures import Future
 from multiprocessing.connection import Connection
 from pathlib import Path
@@ -48,8 +51,13 @@ from typing import Any
 
 from app.live.channel import InputChannel
 from app.live.conditions import Condition, ControllerFactory
-from app.live.errors import ConditionError, LiveError, SessionClosedError
+from app.live.errors import ConditionError, SessionClosedError
 from app.live.heap import freeze_long_lived
+from app.live.pipe import (
+    INPUT_UPDATES, Batch, Close, Event, Failed, FromWorker, Ready, RemoteInputState, Reply, Request, StartTrial,
+    ToWorker, TrialEnd,
+)
+from app.sample import Sample
 from app.live.runtime import EventCallback, RuntimeConfig, SessionRuntime, TrialEndCallback
 from app.live.session import LiveSession
 from app.live.sinks import SampleSink
@@ -67,31 +75,6 @@ START_TIMEOUT_S = 60.0  # importing, building the world and its meshes take abou
 REPLY_TIMEOUT_S = 5.0
 STATS_MAX_AGE_S = 1.0  # recent_stats: older statistics are asked for again (in the background)
 
-# the writes an InputChannel makes to its InputState; only these cross to the worker
-INPUT_CALLS = frozenset({"set_input", "refuse", "drop", "set_hidden", "set_page", "set_rtt", "release",
-                         "hand_over"})
-
-
-class RemoteInputState:
-    """The server's side of the worker's :class:`~app.live.channel.InputState`: an
-    :class:`InputChannel` writes to it as to the real one, and each call is sent on."""
-
-    clock = staticmethod(time.monotonic)
-
-    def __init__(self, send: Any) -> None:
-        self._send = send
-        self.closed = False
-
-    def __getattr__(self, name: str) -> Any:
-        if name not in INPUT_CALLS:
-            raise AttributeError(name)
-
-        def call(*args: Any) -> None:
-            self._send(("input", name, args))
-
-        return call
-
-
 class WorkerSessionRuntime(LiveSession):
     """A :class:`SessionRuntime` in a child process (see the module docstring). The
     constructor returns once the worker's world and viser server run; RuntimeError
@@ -107,7 +90,7 @@ class WorkerSessionRuntime(LiveSession):
         self._sink, self._on_event, self._on_trial_end = sink, on_event, on_trial_end
         self.last_summary: TrialSummary | None = None
         self._send_lock = threading.Lock()
-        self._outgoing: queue.Queue[tuple | None] = queue.Queue(maxsize=SEND_QUEUE)
+        self._outgoing: queue.Queue[ToWorker | None] = queue.Queue(maxsize=SEND_QUEUE)
         self._queued = 0  # messages in the queue or in the writer's hands, under _send_lock
         self.input_dropped = 0  # input calls dropped because the worker did not take them
         self._pending: dict[int, Future] = {}
@@ -144,10 +127,11 @@ class WorkerSessionRuntime(LiveSession):
         except BaseException:
             self._kill()
             raise
-        if hello[0] != "ready":
+        if not isinstance(hello, Ready):
             self._kill()
-            raise RuntimeError(f"the live session worker could not start: {hello[1]}")
-        self._port: int = hello[1]
+            reason = hello.reason if isinstance(hello, Failed) else repr(hello)
+            raise RuntimeError(f"the live session worker could not start: {reason}")
+        self._port: int = hello.port
         self.pid: int = self._process.pid
         self._reader = threading.Thread(target=self._read, name=f"live-{name}-reader", daemon=True)
         self._reader.start()
@@ -167,7 +151,7 @@ class WorkerSessionRuntime(LiveSession):
     def open_input(self) -> InputChannel:
         if not self.alive:
             raise SessionClosedError("this live session has ended")
-        return InputChannel(self.input, self.config.max_messages_per_s, self.config.max_presses)  # type: ignore[arg-type]
+        return InputChannel(self.input, self.config.max_messages_per_s, self.config.max_presses)
 
     def start_trial(self, trial_id: int, duration_s: float, condition: Condition,
                     clock: ClockPolicy = ClockPolicy()) -> Future:
@@ -180,7 +164,8 @@ class WorkerSessionRuntime(LiveSession):
         elif condition.action_map is not None:
             raise ConditionError("a live session in a worker process needs the map's folder (map_path), "
                                  "not a loaded map")
-        future = self._command("start", (int(trial_id), float(duration_s), condition, clock))
+        future = self._request(lambda rid: StartTrial(rid=rid, trial_id=int(trial_id), duration_s=float(duration_s),
+                                                      condition=condition, clock=clock))
         future.add_done_callback(lambda f: self._started(f, int(trial_id), float(duration_s)))
         return future
 
@@ -233,7 +218,7 @@ class WorkerSessionRuntime(LiveSession):
             self._closed = True
             self.input.closed = True
         # through the writer, after any input it holds; None is the writer's end
-        self._enqueue(("close",), timeout_s=1.0)
+        self._enqueue(Close(), timeout_s=1.0)
         self._enqueue(None, timeout_s=1.0)
         self._reader.join(timeout=10.0)  # the worker's last batch, then its end of the pipe closes
         self._process.join(timeout=5.0)
@@ -243,7 +228,7 @@ class WorkerSessionRuntime(LiveSession):
         self._fail_pending()
 
     # --- the pipe ---------------------------------------------------------------------------
-    def _send(self, message: tuple) -> None:
+    def _send(self, message: ToWorker) -> None:
         """Send a message to the worker without waiting. Input the worker has not taken
         (a full queue: it is not reading) is dropped; anything else raises
         SessionClosedError, as does a stopped worker."""
@@ -251,14 +236,14 @@ class WorkerSessionRuntime(LiveSession):
             raise SessionClosedError("the live session's worker has stopped")
         if self._post(message):
             return
-        if message[0] == "input":
+        if isinstance(message, INPUT_UPDATES):
             self.input_dropped += 1
             if self.input_dropped == 1:
                 log.warning("live session worker %s is not taking input; dropping it", self.name)
             return
         raise SessionClosedError("the live session's worker is not responding")
 
-    def _post(self, message: tuple) -> bool:
+    def _post(self, message: ToWorker) -> bool:
         """Send at once when nothing is queued and the socket has room (the usual case: no
         thread hop, so input reaches the loop with the least delay), else queue it for the
         writer thread; False if the queue is full."""
@@ -276,7 +261,7 @@ class WorkerSessionRuntime(LiveSession):
             except queue.Full:
                 return False
 
-    def _enqueue(self, message: tuple | None, timeout_s: float) -> bool:
+    def _enqueue(self, message: ToWorker | None, timeout_s: float) -> bool:
         """Queue a message for the writer, waiting up to ``timeout_s`` [s] for room;
         False if there was none (the writer is stuck on a worker that stopped reading)."""
         with self._send_lock:
@@ -309,13 +294,17 @@ class WorkerSessionRuntime(LiveSession):
                 self._queued -= 1
 
     def _command(self, kind: str, payload: Any = None) -> Future:
+        return self._request(lambda rid: Request(rid=rid, command=kind))
+
+    def _request(self, make: Callable[[int], Request | StartTrial]) -> Future:
+        """Send the request ``make(rid)``; its future resolves with the worker's reply."""
         future: Future = Future()
         rid = next(self._ids)
         self._pending[rid] = future
         try:
             if self._closed:
                 raise SessionClosedError("this live session has ended")
-            self._send(("request", rid, kind, payload))
+            self._send(make(rid))
         except SessionClosedError as exc:
             self._pending.pop(rid, None)
             future.set_exception(exc)
@@ -332,15 +321,17 @@ class WorkerSessionRuntime(LiveSession):
                               self.name, self.pid, HANG_TIMEOUT_S)
                     self._process.kill()
                     break
-                message = self._conn.recv()
-                if message[0] == "batch":
-                    self._deliver(message[1])
-                    self._status = message[2]
-                elif message[0] == "reply":
-                    _, rid, error, value = message
-                    future = self._pending.pop(rid, None)
+                message: FromWorker = self._conn.recv()
+                if isinstance(message, Batch):
+                    self._deliver(message.items)
+                    self._status = message.status
+                elif isinstance(message, Reply):
+                    future = self._pending.pop(message.rid, None)
                     if future is not None:
-                        future.set_exception(error) if error is not None else future.set_result(value)
+                        if message.error is not None:
+                            future.set_exception(message.error)
+                        else:
+                            future.set_result(message.value)
         except (EOFError, OSError):
             pass
         except Exception:  # noqa: BLE001 - a broken message: the worker is unusable
@@ -354,23 +345,21 @@ class WorkerSessionRuntime(LiveSession):
         self._fail_pending()
         self._status = {**self._status, "running": False, "paused": False, "t_left": None}
 
-    def _deliver(self, items: list[tuple]) -> None:
+    def _deliver(self, items: Sequence[tuple[int, Sample] | Event | TrialEnd]) -> None:
         for item in items:
-            kind = item[0]
             try:
-                if kind == "sample":
-                    if self._sink is not None:
-                        self._sink.append(item[1])
-                elif kind == "event":
-                    self._hear(item[1], item[2])
+                if isinstance(item, Event):
+                    self._hear(item.event, item.payload)
                     if self._on_event is not None:
-                        self._on_event(item[1], item[2])
-                elif kind == "trial_end":
-                    self.last_summary, self._running_trial = item[1], None
+                        self._on_event(item.event, item.payload)
+                elif isinstance(item, TrialEnd):
+                    self.last_summary, self._running_trial = item.summary, None
                     if self._on_trial_end is not None:
-                        self._on_trial_end(item[1])
+                        self._on_trial_end(item.summary)
+                elif self._sink is not None:  # (trial_id, sample)
+                    self._sink.append(*item)
             except Exception:  # noqa: BLE001 - as the loop's callbacks: logged, never fatal
-                log.exception("live session %s: handling the worker's %s failed", self.name, kind)
+                log.exception("live session %s: handling the worker's %s failed", self.name, type(item).__name__)
 
     def _hear(self, kind: str, payload: dict[str, Any]) -> None:
         """Keep what a lost worker's trial end would need."""
@@ -392,7 +381,7 @@ class WorkerSessionRuntime(LiveSession):
         summary = TrialSummary(trial_id=self._running_trial, reason="aborted", duration_s=h.get("duration_s", 0.0),
                                elapsed_s=0.0, resets=h["resets"], gripper_toggles=h["gripper_toggles"],
                                mode_switches=0, subtasks=dict(h["subtasks"]), samples=0)
-        self._deliver([("event", "worker_lost", {"trial_id": self._running_trial}), ("trial_end", summary)])
+        self._deliver([Event(event="worker_lost", payload={"trial_id": self._running_trial}), TrialEnd(summary=summary)])
 
     def _fail_pending(self) -> None:
         while self._pending:
@@ -409,30 +398,32 @@ class WorkerSessionRuntime(LiveSession):
 
 # --- the worker process -------------------------------------------------------------------
 class _Outbox:
-    """The worker's side: what the loop reports, kept in order until the next batch."""
+    """The worker's side: what the loop reports, kept in order until the next batch. The
+    loop thread only puts a tuple or a model in a queue; the batch is made by the pusher."""
 
     def __init__(self) -> None:
-        self.items: queue.SimpleQueue[tuple] = queue.SimpleQueue()
+        self.items: queue.SimpleQueue[tuple[int, Sample] | Event | TrialEnd] = queue.SimpleQueue()
         self.urgent = threading.Event()
 
-    def append(self, sample: dict[str, Any]) -> None:  # the SampleSink of the worker's runtime
-        self.items.put(("sample", sample))
+    def append(self, trial_id: int, sample: Sample) -> None:  # the SampleSink of the worker's runtime
+        self.items.put((trial_id, sample))
 
     def event(self, kind: str, payload: dict[str, Any]) -> None:
-        self.items.put(("event", kind, payload))
+        self.items.put(Event(event=kind, payload=payload))
         self.urgent.set()
 
     def trial_end(self, summary: TrialSummary) -> None:
-        self.items.put(("trial_end", summary))
+        self.items.put(TrialEnd(summary=summary))
         self.urgent.set()
 
-    def drain(self) -> list[tuple]:
+    def batch(self, status: dict[str, Any]) -> Batch:
+        """Everything queued so far, with ``status``."""
         out = []
         while True:
             try:
                 out.append(self.items.get_nowait())
             except queue.Empty:
-                return out
+                return Batch(items=out, status=status)
 
 
 def worker_main(conn: Connection, config: RuntimeConfig, name: str, preload_maps: list[str]) -> None:
@@ -440,7 +431,7 @@ def worker_main(conn: Connection, config: RuntimeConfig, name: str, preload_maps
     outbox = _Outbox()
     send_lock = threading.Lock()
 
-    def send(message: tuple) -> None:
+    def send(message: FromWorker) -> None:
         with send_lock:
             conn.send(message)
 
@@ -451,10 +442,10 @@ def worker_main(conn: Connection, config: RuntimeConfig, name: str, preload_maps
         runtime = SessionRuntime(sink=outbox, on_event=outbox.event, on_trial_end=outbox.trial_end,
                                  config=config, name=name, controllers=controllers)
     except BaseException as exc:  # noqa: BLE001 - told to the server, which raises it
-        conn.send(("failed", f"{type(exc).__name__}: {exc}"))
+        conn.send(Failed(reason=f"{type(exc).__name__}: {exc}"))
         return
     freeze_long_lived()  # the world, viewer and maps live as long as the worker (app.live.heap)
-    send(("ready", runtime.port))
+    send(Ready(port=runtime.port))
     stop = threading.Event()
 
     def push() -> None:
@@ -462,7 +453,7 @@ def worker_main(conn: Connection, config: RuntimeConfig, name: str, preload_maps
             outbox.urgent.wait(BATCH_PERIOD_S)
             outbox.urgent.clear()
             try:
-                send(("batch", outbox.drain(), runtime.status()))
+                send(outbox.batch(runtime.status()))
             except (OSError, ValueError):  # the server is gone; the main thread sees it too
                 return
 
@@ -476,41 +467,42 @@ def worker_main(conn: Connection, config: RuntimeConfig, name: str, preload_maps
                 message = conn.recv()
             except (EOFError, OSError):  # the server is gone
                 break
-            if message[0] == "close":
+            if isinstance(message, Close):
                 break
-            if message[0] == "input":
-                getattr(runtime.input, message[1])(*message[2])
-            elif message[0] == "request":
-                _answer(runtime, send, *message[1:])
+            if isinstance(message, INPUT_UPDATES):
+                message.apply_to(runtime.input)
+            elif isinstance(message, Request | StartTrial):
+                _answer(runtime, send, message)
     finally:
         runtime.close()
         stop.set()
         pusher.join(timeout=5.0)
         try:
-            send(("batch", outbox.drain(), runtime.status()))
+            send(outbox.batch(runtime.status()))
         except (OSError, ValueError):
             pass
         conn.close()
 
 
-def _answer(runtime: SessionRuntime, send: Any, rid: int, kind: str, payload: Any) -> None:
+def _answer(runtime: SessionRuntime, send: Callable[[FromWorker], None], request: Request | StartTrial) -> None:
     """Run one request; its reply is sent when the loop has done it."""
     def reply(error: BaseException | None, value: Any = None) -> None:
         try:
-            send(("reply", rid, error, value))
+            send(Reply(rid=request.rid, error=error, value=value))
         except (OSError, ValueError):
             pass
 
     try:
-        if kind in ("stats", "joint_positions"):  # read-only: answered at once
-            reply(None, getattr(runtime, kind)())
+        if isinstance(request, StartTrial):
+            future = runtime.start_trial(request.trial_id, request.duration_s, request.condition, request.clock)
+        elif request.command == "stats":  # read-only: answered at once
+            reply(None, runtime.stats())
             return
-        if kind == "start":
-            future = runtime.start_trial(*payload)
-        elif kind in ("pause", "resume", "abort"):
-            future = getattr(runtime, kind)()
+        elif request.command == "joint_positions":
+            reply(None, runtime.joint_positions())
+            return
         else:
-            raise LiveError(f"unknown request {kind!r}")
+            future = {"pause": runtime.pause, "resume": runtime.resume, "abort": runtime.abort}[request.command]()
     except Exception as exc:  # noqa: BLE001 - goes back to the caller's future
         reply(exc)
         return
