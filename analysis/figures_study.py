@@ -24,7 +24,7 @@ from analysis.study import StudyAnalysis
 from analysis.success import success_frame
 from analysis.tables import StudyTables
 from analysis.trajectories import collect_paths
-from study_protocol import LIKERT, OUTCOMES
+from study_protocol import LIKERT, OUTCOMES, SUBTASKS
 
 _OUTCOME_LABELS = {"full": "full success", "no_pour": "all but the pour", "partial": "partial",
                    "none": "none"}
@@ -126,7 +126,7 @@ def success_bars(analysis: StudyAnalysis, kind: str = "test") -> Figure:
     colours = _colours(conditions)
     for ax, (group, names, labels) in zip(axes, (
             ("categories", OUTCOMES, [_OUTCOME_LABELS[o] for o in OUTCOMES]),
-            ("subtasks", ("grab", "pour", "dispose"), ["grab", "pour", "dispose"]))):
+            ("subtasks", SUBTASKS, list(SUBTASKS)))):
         width = 0.8 / max(1, len(conditions))
         for j, c in enumerate(conditions):
             rows = frame[(frame["condition"] == c) & (frame["group"] == group)].set_index("name")

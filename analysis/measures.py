@@ -19,10 +19,10 @@ import pandas as pd
 from analysis.labels import ordered_conditions
 from analysis.tables import StudyTables
 from study_protocol import LIKERT, NASA_TLX, classify_outcome
+from study_protocol import SUBTASKS as SUBTASK_NAMES
 
 TLX = "nasa_tlx"
-SUBTASKS = "subtasks"
-SUBTASK_NAMES = ("grab", "pour", "dispose")
+SUBTASKS = "subtasks"  # the measure: subtasks done per test trial (0-3)
 
 
 def likert_measure(item: str) -> str:
@@ -48,8 +48,8 @@ def analysed_trials(tables: StudyTables, notes: list[str] | None = None) -> pd.D
     missing = last["outcome"].isna()
     if missing.any():
         last.loc[missing, "outcome"] = [
-            classify_outcome(bool(g), bool(p), bool(d)) for g, p, d in
-            zip(last.loc[missing, "grab"], last.loc[missing, "pour"], last.loc[missing, "dispose"])]
+            classify_outcome(*map(bool, done)) for done in
+            zip(*(last.loc[missing, s] for s in SUBTASK_NAMES))]
         if notes is not None:
             notes.append(f"{int(missing.sum())} completed trials had no stored outcome; their "
                          "subtasks give it")

@@ -23,7 +23,7 @@ from analysis.labels import condition_label
 from analysis.stats import TestResult
 from analysis.study import WHY_FRIEDMAN, WHY_ORDER, StudyAnalysis, analyse
 from analysis.tables import StudyTables
-from study_protocol import OUTCOMES
+from study_protocol import OUTCOMES, SUBTASKS
 
 _STYLE = """
 body{font-family:system-ui,sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;color:#222}
@@ -111,7 +111,7 @@ def _dunn_corrections(a: StudyAnalysis) -> str:
 
 
 def _success_section(a: StudyAnalysis) -> str:
-    header = ["mapping", "test trials", *(escape(o) for o in OUTCOMES), "grab", "pour", "dispose",
+    header = ["mapping", "test trials", *(escape(o) for o in OUTCOMES), *SUBTASKS,
               "time to grab [s]", "time to dispose [s]", "resets per trial"]
     rows = []
     for c in a.conditions:
@@ -121,7 +121,7 @@ def _success_section(a: StudyAnalysis) -> str:
             return "–" if r["rate"] is None else f"{r['rate']:.2f} ± {r['std']:.2f}"
         rows.append([escape(condition_label(c)), str(b["trials"]),
                      *(cell(b["categories"][o]) for o in OUTCOMES),
-                     *(cell(b["subtasks"][s]) for s in ("grab", "pour", "dispose")),
+                     *(cell(b["subtasks"][s]) for s in SUBTASKS),
                      _f(b["time_to_s"]["grab"]["median"]),
                      _f(b["time_to_s"]["dispose"]["median"]),
                      _f(b["resets_per_trial"]["mean"])])

@@ -66,12 +66,14 @@ from study_protocol.tlx import (
     tlx_weighted_score,
     tlx_weights,
 )
+from study_protocol.words import SUBTASK_TEXT, SUBTASKS, Subtask
 
 __all__ = [
-    "ACTIONS", "INSTRUMENTS", "LIKERT", "NASA_TLX", "OUTCOMES", "TLX_PAIRS", "TLX_PAIR_IDS",
+    "ACTIONS", "INSTRUMENTS", "LIKERT", "NASA_TLX", "OUTCOMES", "SUBTASKS", "SUBTASK_TEXT", "TLX_PAIRS",
+    "TLX_PAIR_IDS",
     "Assignment", "AssignmentError", "Condition", "Event", "Instrument", "Issue", "Item",
     "ClockRules", "Protocol", "ProtocolError", "ProtocolFileError", "ResponseError", "SessionPlan",
-    "SessionState", "Step", "TransitionError", "TrialSpec",
+    "SessionState", "Step", "Subtask", "TransitionError", "TrialSpec",
     "allowed_actions", "apply", "apply_event", "assign", "build_plan", "bundled_protocols",
     "check_assignment", "classify_outcome", "consent", "describe", "field_line", "finish", "finish_trial",
     "get_instrument",

@@ -15,7 +15,8 @@ OUTCOMES: tuple[Outcome, ...] = ("full", "no_pour", "partial", "none")
 
 
 def classify_outcome(grab: bool, pour: bool, dispose: bool) -> Outcome:
-    """The outcome category of a trial from which subtasks it completed."""
+    """The outcome category of a trial from which subtasks it completed (the arguments
+    in :data:`study_protocol.words.SUBTASKS` order)."""
     if grab and pour and dispose:
         return "full"
     if grab and dispose:

@@ -8,6 +8,7 @@ line of the file (see :mod:`study_protocol.loading`).
 from __future__ import annotations
 
 import re
+from enum import Enum
 from collections.abc import Sequence
 from typing import Annotated, Literal
 
@@ -16,11 +17,11 @@ from pydantic_core import InitErrorDetails, PydanticCustomError
 
 from study_protocol.blinding import REVEALING_NAMES, look_alike_words, map_name, revealed_name
 from study_protocol.errors import ProtocolError
+from study_protocol.words import SUBTASKS, Subtask
 
 ConditionKind = Literal["mode_switching", "action_map"]
 TrialKind = Literal["training", "test"]
 InstrumentId = Literal["nasa_tlx", "likert"]
-OutcomeId = Literal["grab", "pour", "dispose"]
 CounterbalancingMethod = Literal["latin_square", "random"]
 
 _SNAKE = re.compile(r"[a-z][a-z0-9]*(?:_[a-z0-9]+)*")
@@ -159,7 +160,7 @@ class Protocol(Frozen):
     seed: Annotated[int, Field(ge=0, strict=True), AfterValidator(_check_seed)] = 0
     trials: tuple[TrialSpec, ...] = Field(min_length=1)
     questionnaires: tuple[InstrumentId, ...] = ("nasa_tlx", "likert")
-    outcomes: tuple[OutcomeId, ...] = Field(("grab", "pour", "dispose"), min_length=1)
+    outcomes: tuple[Subtask, ...] = Field(SUBTASKS, min_length=1)
     clock: ClockRules = Field(default_factory=lambda: ClockRules())
 
     @model_validator(mode="after")
@@ -191,7 +192,8 @@ def _duplicates(field: str, values: Sequence[object]) -> _Errors:
     errors: _Errors = []
     for i, v in enumerate(values):
         if v in seen:
-            errors.append(((field, i), f"{v!r} is listed twice", v))
+            shown = v.value if isinstance(v, Enum) else v  # 'grab', not <Subtask.grab: 'grab'>
+            errors.append(((field, i), f"{shown!r} is listed twice", v))
         seen.add(v)
     return errors
 

@@ -8,9 +8,11 @@ from typing import Any, Literal
 
 from app.live.input import PageMessage
 from app.sim.controllers import Controller
+from study_protocol import SUBTASKS
+
+__all__ = ["SUBTASKS", "ClockPolicy", "EndReason", "Trial", "TrialClock", "TrialSummary"]
 
 EndReason = Literal["completed", "aborted"]
-SUBTASKS = ("grab", "pour", "dispose")
 
 
 @dataclass(frozen=True)

@@ -20,7 +20,9 @@ import time
 from collections.abc import Mapping, Sequence
 from urllib.parse import urlsplit
 
-BUTTONS = ("gripper", "reset", "mode")
+from app.live.input import BUTTONS
+
+__all__ = ["BUTTONS", "FrameClock", "input_frame", "page_frame", "ws_base"]
 
 
 def input_frame(seq: int, axes: Sequence[float] = (0.0, 0.0), buttons: Mapping[str, int] | None = None,

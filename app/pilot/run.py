@@ -23,6 +23,7 @@ from app.pilot.admin import AdminAPI
 from app.pilot.answers import QuestionnaireModel
 from app.pilot.participant import ScriptedParticipant
 from app.pilot.steering import ConstantSteering, Steering, ViaPointSteering, hand_via_points
+from study_protocol import SUBTASKS
 
 DEMOS = PROJECT_ROOT / "maps" / "demos.npz"
 OUTCOMES = ("full", "no_pour", "partial", "none")
@@ -80,14 +81,14 @@ def summarise(trials_by_participant: dict[int, list[dict]]) -> dict[str, dict[st
     for trials in trials_by_participant.values():
         for t in trials:
             c = out.setdefault(t["condition_id"], {"trials": 0, "not_completed": 0, "outcomes": Counter(),
-                                                   "grab": 0, "pour": 0, "dispose": 0, "resets": 0,
+                                                   **dict.fromkeys(SUBTASKS, 0), "resets": 0,
                                                    "gripper_toggles": 0})
             if t["status"] != "completed":
                 c["not_completed"] += 1
                 continue
             c["trials"] += 1
             c["outcomes"][t["override_outcome"] or t["outcome"] or "none"] += 1
-            for s in ("grab", "pour", "dispose"):
+            for s in SUBTASKS:
                 c[s] += t[f"{s}_s"] is not None
             c["resets"] += t["resets"]
             c["gripper_toggles"] += t["gripper_toggles"]

@@ -20,8 +20,8 @@ from sqlalchemy.orm import Session
 from app import storage
 from app.db.models import Participant
 from study_protocol import (
-    Assignment, Protocol, SessionPlan, SessionState, Step, apply, build_plan, classify_outcome, parse_protocol,
-    replay, validate_response,
+    SUBTASKS, Assignment, Protocol, SessionPlan, SessionState, Step, apply, build_plan, classify_outcome,
+    parse_protocol, replay, validate_response,
 )
 
 SESSION_EVENT = "session"
@@ -180,8 +180,8 @@ class Flow:
             trial = storage.get_trial(db, trial_id=trial_id)
             if trial.status is not storage.TrialStatus.running:
                 return where  # already ended (a withdrawal aborts the running trial itself)
-            done = {k: subtasks.get(k) for k in ("grab", "pour", "dispose")}
-            outcome = classify_outcome(*(done[k] is not None for k in ("grab", "pour", "dispose")))
+            done = {k: subtasks.get(k) for k in SUBTASKS}
+            outcome = classify_outcome(*(done[k] is not None for k in SUBTASKS))
             storage.finish_trial(db, trial_id=trial_id,
                                  status="completed" if completed else "aborted",
                                  resets=resets, gripper_toggles=gripper_toggles,

@@ -21,8 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from app.sim.errors import SimError
-
-SUBTASKS = ("grab", "pour", "dispose")
+from study_protocol import SUBTASKS
 
 
 class DemoFileError(SimError):
