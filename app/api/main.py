@@ -7,6 +7,7 @@ from fastapi import APIRouter
 from app.api.routes import (
     auth, dashboard, data, demos, live, pages, participant, protocols, replays, session_ws, studies,
 )
+from app.api.routes import meta
 
 
 def api_router() -> APIRouter:
@@ -14,4 +15,5 @@ def api_router() -> APIRouter:
     for module in (auth, studies, protocols, live, replays, demos, dashboard, data, participant, session_ws,
                    pages):
         router.include_router(module.router)
+    router.include_router(meta.router)
     return router

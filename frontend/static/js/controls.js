@@ -3,12 +3,15 @@
 
 import { GamepadInput } from "./gamepad.js";
 import { KeyboardInput } from "./keyboard.js";
+import { BUTTON_NAMES } from "./meta.js";
+
+const noPresses = () => Object.fromEntries(BUTTON_NAMES.map((name) => [name, 0]));
 
 export class Controls {
   constructor() {
     this.gamepad = new GamepadInput();
     this.keyboard = new KeyboardInput();
-    this.extra = { gripper: 0, mode: 0, reset: 0 };
+    this.extra = noPresses();
   }
 
   /** Take keys (and count on-screen presses) or not. */
@@ -43,10 +46,10 @@ export class Controls {
       source = "keyboard";
     }
     const edges = {};
-    for (const name of ["gripper", "mode", "reset"]) {
+    for (const name of BUTTON_NAMES) {
       edges[name] = pad.edges[name] + keys.edges[name] + this.extra[name];
     }
-    this.extra = { gripper: 0, mode: 0, reset: 0 };
+    this.extra = noPresses();
     return { axes, source, pad, keys, edges };
   }
 }

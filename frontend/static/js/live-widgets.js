@@ -3,12 +3,10 @@
 // 3-D view is live-view.js, the input loop input-pump.js).
 
 import { h } from "./dom.js";
+import { META } from "./meta.js";
 
-export const SUBTASKS = [
-  ["grab", "Grab the cup"],
-  ["pour", "Pour into the red container"],
-  ["dispose", "Throw the cup into the green bin"],
-];
+/** [id, text] of each subtask, in task order (the server's, /api/meta). */
+export const SUBTASKS = META.subtasks.map(({ id, text }) => [id, text]);
 
 const CONNECTION = {
   connecting: "Connecting…",

@@ -13,6 +13,8 @@
 // took control, or this one has it back), "open", "ended" (the server refused the link or
 // the session).
 
+import { BUTTON_NAMES } from "./meta.js";
+
 const PING_EVERY_MS = 1000;
 const SILENT_MS = 3000;
 const RETRY_MIN_MS = 500;
@@ -63,7 +65,7 @@ export class SessionSocket extends EventTarget {
     }
     this.ws = ws;
     this.seq = 0;
-    this.counts = { gripper: 0, reset: 0, mode: 0 };
+    this.counts = Object.fromEntries(BUTTON_NAMES.map((name) => [name, 0]));
     ws.onopen = () => {
       if (this.ws !== ws) return;
       this.retryMs = RETRY_MIN_MS;
@@ -148,7 +150,7 @@ export class SessionSocket extends EventTarget {
   /** Send the stick (axes [x, y] in [-1, 1]) and the new button presses (edges). */
   sendInput(axes, edges) {
     if (this.state !== "open") return false;
-    for (const name of ["gripper", "reset", "mode"]) this.counts[name] += edges[name] || 0;
+    for (const name of BUTTON_NAMES) this.counts[name] += edges[name] || 0;
     const clamp = (v) => Math.max(-1, Math.min(1, Number.isFinite(v) ? v : 0));
     return this.send({ type: "input", seq: this.seq++, t: performance.now(),
                        axes: [clamp(axes[0]), clamp(axes[1])], buttons: { ...this.counts } });

@@ -3,6 +3,7 @@
 // away (polling /api/health), and small formatting helpers.
 
 import { api, ApiError } from "../api.js";
+import { SUBTASK_IDS } from "../meta.js";
 
 export function toLogin() {
   const next = location.pathname + location.search;
@@ -98,7 +99,7 @@ export function when(iso) {
 /** "grab ✓ pour – dispose –" from {grab: t|null, ...}. */
 export function subtasksText(subtasks) {
   if (!subtasks) return "–";
-  return ["grab", "pour", "dispose"].map((k) => {
+  return SUBTASK_IDS.map((k) => {
     const t = subtasks[k];
     return t === null || t === undefined ? `${k} –` : `${k} ✓ ${Number(t).toFixed(1)} s`;
   }).join(", ");

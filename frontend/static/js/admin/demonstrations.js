@@ -10,12 +10,13 @@ import { BUTTONS } from "../gamepad.js";
 import { KEY_NAMES } from "../keyboard.js";
 import { SUBTASKS, connectionLine, subtaskList } from "../live-widgets.js";
 import { LiveView } from "../live-view.js";
+import { META } from "../meta.js";
 import { startInputPump } from "../input-pump.js";
 import { adminApi, startPage } from "./common.js";
 import { confirmAction } from "./confirm-dialog.js";
 import { MapsTraining } from "./maps-training.js";
 
-const MAX_RECORDING_S = 600; // the server's limit of one recording (app/services/demos.py)
+const MAX_RECORDING_S = META.max_recording_s; // the server's limit of one recording
 const $ = (id) => document.getElementById(id);
 
 function showError(text) {

@@ -2,6 +2,7 @@
 // second 3-D view), their trials with outcomes (override with a note) and replays, and withdrawal.
 
 import { h, replace, announce } from "../dom.js";
+import { SUBTASK_IDS } from "../meta.js";
 import { adminApi, startPage, seconds, subtasksText, when, labelsOf } from "./common.js";
 import { confirmAction } from "./confirm-dialog.js";
 import { linkBox } from "./link-box.js";
@@ -108,7 +109,7 @@ async function loadTrials() {
       h("td", {}, when(t.started_at)),
       h("td", { class: "num" }, t.duration_s === null ? "–" : `${t.duration_s.toFixed(1)} s`),
       h("td", { class: "num" }, String(t.resets)),
-      h("td", {}, subtasksText({ grab: t.grab_s, pour: t.pour_s, dispose: t.dispose_s })),
+      h("td", {}, subtasksText(Object.fromEntries(SUBTASK_IDS.map((id) => [id, t[`${id}_s`]])))),
       h("td", {}, t.override_outcome ? `${outcomeText(t.override_outcome)} (set by ${t.override_by}; automatic: ${outcomeText(t.outcome)})` : outcomeText(t.outcome)),
       h("td", {}, t.status === "running" ? "–" : overrideForm(t)),
       h("td", {}, t.status === "completed" ? replayButton(t) : "–"))))));
