@@ -17,21 +17,20 @@ import pandas as pd
 from analysis.codebook import TABLES, Column
 from analysis.csv_cells import restore
 from analysis.errors import InputError
-from study_protocol import INSTRUMENTS, OUTCOMES
+from study_protocol import INSTRUMENTS, OUTCOMES, SUBTASKS
 
 #: the columns a file must have (the contract of docs/design.md section 5)
 REQUIRED: dict[str, tuple[str, ...]] = {
     "participants": ("participant_id",),
     "trials": ("participant_id", "condition", "position", "trial_index", "trial_kind",
-               "duration_s", "resets", "grab", "pour", "dispose", "outcome"),
+               "duration_s", "resets", *SUBTASKS, "outcome"),
     "questionnaire": ("participant_id", "condition", "position", "instrument", "item", "value"),
     "events": ("participant_id", "kind"),
 }
 #: cells that may not be empty
 NOT_EMPTY: dict[str, tuple[str, ...]] = {
     "participants": ("participant_id",),
-    "trials": ("participant_id", "condition", "position", "trial_index", "trial_kind", "grab",
-               "pour", "dispose"),
+    "trials": ("participant_id", "condition", "position", "trial_index", "trial_kind", *SUBTASKS),
     "questionnaire": ("participant_id", "condition", "position", "instrument", "item", "value"),
     "events": ("participant_id", "kind"),
 }
@@ -55,7 +54,7 @@ UNIQUE: dict[str, tuple[str, ...]] = {
 }
 _NON_NEGATIVE = {"position", "trial_index", "resets", "attempt", "duration_s", "paused_s", "waited_s",
                  "gripper_toggles", "mode_switches",
-                 "grab_s", "pour_s", "dispose_s", "seq", "enrolment_index"}
+                 *(f"{s}_s" for s in SUBTASKS), "seq", "enrolment_index"}
 
 Locate = Callable[[int], str]  # row index (0-based) -> "trials.csv line 7"
 
