@@ -57,12 +57,12 @@ from app.live.pipe import (
     INPUT_UPDATES, Batch, Close, Event, Failed, FromWorker, Ready, RemoteInputState, Reply, Request, StartTrial,
     ToWorker, TrialEnd,
 )
-from app.sample import Sample
 from app.live.runtime import EventCallback, RuntimeConfig, SessionRuntime, TrialEndCallback
 from app.live.session import LiveSession
 from app.live.sinks import SampleSink
 from app.live.threads import realtime_here
 from app.live.trial import SUBTASKS, ClockPolicy, TrialClock, TrialSummary
+from app.sample import Sample
 
 log = logging.getLogger(__name__)
 
