@@ -1,6 +1,6 @@
 """A stored trial as poses of the task scene: what a replay shows at each sample.
 
-A trial's samples (``app/storage/samples.py`` ``Sample``, 60 Hz) hold the 7 joint
+A trial's samples (``app/sample.py`` ``Sample``, stored rows, 60 Hz) hold the 7 joint
 positions, the end effector's and the cup's poses and the gripper command (``flags``
 bit1), not the whole MuJoCo state. :class:`ReplayTrack` keeps those arrays, and
 :class:`ReplayPoses` turns sample ``i`` into a ``qpos`` of the task's model and runs
@@ -25,10 +25,10 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from app.sample import FLAG_GRIPPER_CLOSED  # samples' flags bit1: the gripper commanded closed
 from app.sim.errors import SimError
 from app.sim.world import World
 
-FLAG_GRIPPER_CLOSED = 2  # samples' flags bit1: the gripper commanded closed (app/live/sinks.py)
 FINGER_OPEN = 0.04  # m, each finger's joint when open
 FINGER_SPEED = 0.1  # m/s per finger, about the Panda gripper's
 HOLD_DISTANCE = 0.05  # m from the end effector to the cup's axis: the cup is between the fingers

@@ -25,6 +25,7 @@ from app.api.routes.studies import trial_out
 from app.api.schemas import ReplayOut, ReplayTimeline
 from app.db.enums import TrialStatus
 from app.sim.replay import ReplayError, ReplayTrack
+from study_protocol import SUBTASKS
 
 router = APIRouter(tags=["admin: replays"])
 
@@ -54,7 +55,7 @@ def open_replay(trial_id: RowId, ctx: CtxDep, db: SessionDep, _: CurrentAdmin) -
                               flags=track.flags.tolist())
     return ReplayOut(key=replay.key, view=replay.view_path, socket=f"/ws/admin/replays/{replay.key}",
                      trial=trial_out(trial), duration_s=track.duration_s, samples=len(track),
-                     subtasks={"grab": trial.grab_s, "pour": trial.pour_s, "dispose": trial.dispose_s},
+                     subtasks={s.value: getattr(trial, f"{s}_s") for s in SUBTASKS},
                      timeline=timeline)
 
 

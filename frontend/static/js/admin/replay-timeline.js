@@ -3,12 +3,14 @@
 // 0..duration to 0..TIMELINE_W; the stick's -1..1 to the box's height, up positive), and
 // a cursor at the time shown. Pure drawing: the caller wires the events.
 
+import { SUBTASK_IDS } from "../meta.js";
+
 const SVG = "http://www.w3.org/2000/svg";
 export const TIMELINE_W = 1000;
 export const TIMELINE_H = 120;
 const PAD = 8; // user units kept above and below the traces
 const MAX_POINTS = 2000; // a longer trace is thinned to this many points (a 180 s trial has 10,800 samples)
-export const SUBTASKS = ["grab", "pour", "dispose"];
+export const SUBTASKS = SUBTASK_IDS; // the server's, in task order (/api/meta)
 
 function svg(tag, attrs = {}, ...children) {
   const el = document.createElementNS(SVG, tag);
