@@ -452,8 +452,9 @@ def worker_main(conn: Connection, config: RuntimeConfig, name: str, preload_maps
         while not stop.is_set():
             outbox.urgent.wait(BATCH_PERIOD_S)
             outbox.urgent.clear()
+            batch = outbox.batch(runtime.status())  # outside the try: a bad item is a bug, and loud
             try:
-                send(outbox.batch(runtime.status()))
+                send(batch)
             except (OSError, ValueError):  # the server is gone; the main thread sees it too
                 return
 
@@ -477,8 +478,9 @@ def worker_main(conn: Connection, config: RuntimeConfig, name: str, preload_maps
         runtime.close()
         stop.set()
         pusher.join(timeout=5.0)
+        batch = outbox.batch(runtime.status())
         try:
-            send(outbox.batch(runtime.status()))
+            send(batch)
         except (OSError, ValueError):
             pass
         conn.close()
