@@ -13,8 +13,21 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from sqlalchemy import (
-    JSON, URL, Connection, DateTime, Engine, Float, Integer, MetaData, String, Table, column,
-    create_engine, inspect, select, table,
+    JSON,
+    URL,
+    Connection,
+    DateTime,
+    Engine,
+    Float,
+    Integer,
+    MetaData,
+    String,
+    Table,
+    column,
+    create_engine,
+    inspect,
+    select,
+    table,
 )
 from sqlalchemy.engine import make_url
 from sqlalchemy.exc import ArgumentError, NoSuchModuleError, SQLAlchemyError
@@ -36,7 +49,8 @@ TRIALS = table(
     "trials", column("id", Integer), column("condition_run_id", Integer),
     column("step_id", String), column("trial_index", Integer), column("kind", String),
     column("attempt", Integer), column("started_at", DateTime(timezone=True)),
-    column("ended_at", DateTime(timezone=True)), column("duration_s", Float), column("paused_s", Float), column("waited_s", Float),
+    column("ended_at", DateTime(timezone=True)), column("duration_s", Float), column("paused_s", Float),
+    column("waited_s", Float),
     column("status", String), column("resets", Integer),
     column("gripper_toggles", Integer), column("grab_s", Float), column("pour_s", Float),
     column("dispose_s", Float), column("outcome", String), column("override_outcome", String),

@@ -16,7 +16,13 @@ from typing import Any
 from sqlalchemy import Connection, func, inspect, select
 
 from analysis.db import (
-    ADMIN_USERS, ASSIGNMENTS, CONDITION_RUNS, EVENTS, PARTICIPANTS, QUESTIONNAIRES, TRIALS,
+    ADMIN_USERS,
+    ASSIGNMENTS,
+    CONDITION_RUNS,
+    EVENTS,
+    PARTICIPANTS,
+    QUESTIONNAIRES,
+    TRIALS,
     StudyDatabase,
 )
 from study_protocol import INSTRUMENTS

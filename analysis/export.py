@@ -24,8 +24,14 @@ from analysis.codebook import TABLES, names, sample_columns, write_codebook
 from analysis.csv_cells import TidyWriter
 from analysis.db import open_study
 from analysis.db_rows import (
-    StudyScope, count_samples, event_rows, participant_rows, questionnaire_rows,
-    sample_rows, sample_value_names, trial_rows,
+    StudyScope,
+    count_samples,
+    event_rows,
+    participant_rows,
+    questionnaire_rows,
+    sample_rows,
+    sample_value_names,
+    trial_rows,
 )
 from analysis.errors import OutputError
 

@@ -32,8 +32,9 @@ import pandas as pd
 import scikit_posthocs as sp
 from scipy import stats as st
 
-from analysis.effect_sizes import epsilon_squared, kendalls_w, paired_rank_biserial, rank_biserial
 from analysis.config import DUNN_ALSO_REPORTED, StatsConfig
+from analysis.effect_sizes import epsilon_squared, kendalls_w, paired_rank_biserial, rank_biserial
+
 
 @dataclass(frozen=True)
 class PairResult:

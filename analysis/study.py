@@ -14,7 +14,12 @@ from analysis.errors import NoDataError
 from analysis.labels import condition_label, ordered_conditions
 from analysis.learning import position_effect, training_vs_test
 from analysis.measures import (
-    analysed_trials, describe, measure_names, ratings, subtask_scores, wide,
+    analysed_trials,
+    describe,
+    measure_names,
+    ratings,
+    subtask_scores,
+    wide,
 )
 from analysis.stats import StatsConfig, TestResult, friedman_paired, kruskal_dunn
 from analysis.success import success_table

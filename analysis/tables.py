@@ -18,7 +18,11 @@ from analysis.codebook import TABLES, names
 from analysis.csv_cells import format_cell
 from analysis.db import open_study, redact
 from analysis.db_rows import (
-    StudyScope, event_rows, participant_rows, questionnaire_rows, trial_rows,
+    StudyScope,
+    event_rows,
+    participant_rows,
+    questionnaire_rows,
+    trial_rows,
 )
 from analysis.errors import InputError, NoDataError
 from analysis.parsing import parse_table, read_csv_cells

@@ -24,7 +24,7 @@ class ServerContext:
     db: Database
     flow: Flow
     conditions: StudyConditions
-    live: "LiveHub"
+    live: LiveHub
     study_id: int  # the study new participants join by default
     demo_store: DemoStore
     jobs: TrainingJobs = field(default_factory=TrainingJobs)

@@ -28,13 +28,13 @@ from app.context import ServerContext
 from app.db import Database
 from app.db.migrate import upgrade
 from app.live.heap import freeze_long_lived
+from app.services.abandoned import AbandonPolicy
 from app.services.conditions import StudyConditions
-from app.storage.errors import MigrationError
 from app.services.demos import DemoStore
 from app.services.flow import Flow
-from app.services.abandoned import AbandonPolicy
 from app.services.live import LiveHub
 from app.startup import ensure_admin_account, ensure_default_study, recover
+from app.storage.errors import MigrationError
 
 HEALTH_DB_MAX_AGE_S = 1.0  # the health route's database check is shared by callers within this [s]
 
@@ -109,7 +109,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         The dashboard polls it to warn the experimenter of an outage."""
         ctx = app.state.ctx
         writer = ctx.live.writer_status()
-        return {"ok": True, "database": ctx.db.backend, "database_reachable": ctx.db.reachable(max_age_s=HEALTH_DB_MAX_AGE_S),
+        return {"ok": True, "database": ctx.db.backend,
+                "database_reachable": ctx.db.reachable(max_age_s=HEALTH_DB_MAX_AGE_S),
                 "live_sessions": len(ctx.live.sessions), "sample_writer": writer["state"],
                 "samples_pending": writer["pending"], "failing_since": writer["failing_since"]}
 

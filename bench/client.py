@@ -208,7 +208,8 @@ def run_figures(run: dict[str, Any]) -> dict[str, float | None]:
     trials = run["trials"]
     first_frame = [t["first_frame_s"] for t in trials] + [None, None]
     second = trials[1] if len(trials) > 1 and not trials[1]["error"] else {}
-    pct = lambda v: None if v is None else 100.0 * v
+    def pct(v: float | None) -> float | None:
+        return None if v is None else 100.0 * v
     return {"first_frame_1_s": first_frame[0], "first_frame_2_s": first_frame[1],
             "stale_pct": pct(second.get("stale_share")),
             "stale_after_frame_pct": pct(second.get("stale_share_after_first_frame")),

@@ -127,7 +127,7 @@ class Page:
         try:  # the page is ready once its view has the scene: the trial's clock starts then
             await asyncio.wait_for(self.load.replay_done.wait(), 30.0)
             await self._session.send(page_frame(view=True, input_kind="gamepad"))
-        except (asyncio.TimeoutError, websockets.ConnectionClosed) as exc:
+        except (TimeoutError, websockets.ConnectionClosed) as exc:
             self.load.errors.append(f"the page could not say it was ready: {exc!r}")
             return
         await asyncio.sleep(self.phase / self.rate_hz)
@@ -148,7 +148,7 @@ class Page:
             if ws is not None:
                 try:
                     await asyncio.wait_for(ws.close(), 5.0)
-                except (asyncio.TimeoutError, websockets.WebSocketException, OSError):
+                except (TimeoutError, websockets.WebSocketException, OSError):
                     pass
         for task in self._tasks:
             task.cancel()

@@ -80,7 +80,8 @@ class ProcessSamples:
         """Median and max CPU, RSS at the start, end and max [MB], and the growth [%] of the
         last tenth of the samples over the first tenth (medians of each)."""
         if not self.times:
-            return {"samples": 0, "cpu_pct_median": None, "root_cpu_pct_median": None, "cpu_pct_max": None, "rss_mb_start": None,
+            return {"samples": 0, "cpu_pct_median": None, "root_cpu_pct_median": None, "cpu_pct_max": None,
+                    "rss_mb_start": None,
                     "rss_mb_end": None, "rss_mb_max": None, "rss_growth_pct": None}
         rss = np.array(self.rss, dtype=np.float64) / 2 ** 20
         k = max(1, len(rss) // 10)

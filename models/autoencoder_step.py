@@ -14,7 +14,7 @@ copy: B rows of (x, a), then for AE (Loss) B rows of (x, -a) and B rows of
 
 from __future__ import annotations
 
-from typing import Mapping
+from collections.abc import Mapping
 
 import torch
 

@@ -11,9 +11,10 @@ applies per-tuple matrices w (*L, out, in) to K vectors z (*L, K, in) -> (*L, K,
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 from types import SimpleNamespace
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 import torch

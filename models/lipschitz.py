@@ -9,7 +9,7 @@ applied once after the last step, so the final weights meet the bound exactly.
 
 from __future__ import annotations
 
-from typing import Mapping
+from collections.abc import Mapping
 
 import numpy as np
 import torch

@@ -37,7 +37,7 @@ class Normalisation:
     xdot_scale: np.ndarray
 
     @classmethod
-    def fit(cls, x: np.ndarray, xdot: np.ndarray) -> "Normalisation":
+    def fit(cls, x: np.ndarray, xdot: np.ndarray) -> Normalisation:
         """Standardisation of x (N, nx) and unit RMS of xdot (N, d)."""
         std = x.std(0)
         rms = np.sqrt((xdot ** 2).mean(0))
@@ -47,7 +47,7 @@ class Normalisation:
         return {k: getattr(self, k).tolist() for k in ("x_mean", "x_std", "xdot_scale")}
 
     @classmethod
-    def from_json(cls, d: dict) -> "Normalisation":
+    def from_json(cls, d: dict) -> Normalisation:
         return cls(*(np.asarray(d[k], dtype=np.float64) for k in ("x_mean", "x_std", "xdot_scale")))
 
 
@@ -107,7 +107,7 @@ class Preprocessing:
         return {"normalise": self.normalise, "position_scale": float(self.position_scale)}
 
     @classmethod
-    def from_json(cls, d: dict | None, where: str = "map.json") -> "Preprocessing":
+    def from_json(cls, d: dict | None, where: str = "map.json") -> Preprocessing:
         """Read back ``to_json``; None (a map file from before the choice was recorded) is
         the default. Bad values raise DataError naming ``where``."""
         if d is None:

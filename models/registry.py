@@ -10,10 +10,10 @@ if TYPE_CHECKING:  # the variants package imports this module to register itself
     from models.sizes import Sizes
     from models.variants.base import Variant
 
-_REGISTRY: dict[str, tuple[type["Variant"], dict[str, Any]]] = {}
+_REGISTRY: dict[str, tuple[type[Variant], dict[str, Any]]] = {}
 
 
-def register(variant_id: str, cls: type["Variant"], **class_attrs: Any) -> None:
+def register(variant_id: str, cls: type[Variant], **class_attrs: Any) -> None:
     """Register ``cls`` under ``variant_id``; ``class_attrs`` (such as ``odd_loss=True``)
     are set on a subclass made for this id, so one class serves several ids."""
     if variant_id in _REGISTRY:
@@ -27,7 +27,7 @@ def known_variants() -> list[str]:
     return list(_REGISTRY)
 
 
-def _class(variant_id: str) -> type["Variant"]:
+def _class(variant_id: str) -> type[Variant]:
     _load_builtin()
     if variant_id not in _REGISTRY:
         raise UnknownVariantError(
@@ -36,7 +36,7 @@ def _class(variant_id: str) -> type["Variant"]:
 
 
 def make_variant(variant_id: str, state_dim: int, action_dim: int, velocity_dim: int,
-                 sizes: "Sizes | None" = None) -> "Variant":
+                 sizes: Sizes | None = None) -> Variant:
     """Build the variant ``variant_id`` for the given dimensions and ``sizes`` (an instance
     of :func:`sizes_type`; None: its defaults).
 
@@ -47,12 +47,12 @@ def make_variant(variant_id: str, state_dim: int, action_dim: int, velocity_dim:
     return sub(state_dim, action_dim, velocity_dim, sizes)
 
 
-def sizes_type(variant_id: str) -> type["Sizes"]:
+def sizes_type(variant_id: str) -> type[Sizes]:
     """The sizes dataclass of ``variant_id`` (:mod:`models.sizes`)."""
     return _class(variant_id).sizes_type
 
 
-def recorded_sizes(variant_id: str, recorded: dict | None, where: str = "map.json") -> "Sizes":
+def recorded_sizes(variant_id: str, recorded: dict | None, where: str = "map.json") -> Sizes:
     """The sizes a map file records (``map.json`` ``sizes``), or for a file from before sizes
     were recorded (None) the variant's ``legacy_sizes``. Bad fields raise SizesError naming ``where``."""
     cls = _class(variant_id)

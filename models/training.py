@@ -13,8 +13,8 @@ variants use autograd on :func:`loss_terms`.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
-from typing import Callable
 
 import numpy as np
 import torch

@@ -7,4 +7,6 @@ bash scripts/system-deps.sh
 bash scripts/browser-test-deps.sh
 # The shared data and robot model beside the checkout, where they exist.
 if [ -d ../shared/menagerie ]; then export MENAGERIE_ROOT="${MENAGERIE_ROOT:-$(cd ../shared/menagerie && pwd)}"; fi
+# The linter first (pyproject.toml [tool.ruff]): seconds, and it fails before the hour of tests.
+.venv/bin/python -m ruff check .
 exec .venv/bin/python -m pytest -q "$@"

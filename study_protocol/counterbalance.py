@@ -65,7 +65,7 @@ class Assignment(Frozen):
     seed: int | None = Field(None, ge=0, le=MAX_SEED, strict=True)
 
     @model_validator(mode="after")
-    def _consistent(self) -> "Assignment":
+    def _consistent(self) -> Assignment:
         errors: list[tuple[tuple[str | int, ...], str, object]] = []
         if len(set(self.order)) != len(self.order):
             errors.append((("order",), "a condition appears twice", list(self.order)))
@@ -81,7 +81,7 @@ class Assignment(Frozen):
         return self.model_dump(mode="json")
 
     @classmethod
-    def from_dict(cls, data: Mapping[str, Any]) -> "Assignment":
+    def from_dict(cls, data: Mapping[str, Any]) -> Assignment:
         """Read a dict made by :meth:`to_dict`; AssignmentError if it is not one."""
         if not isinstance(data, Mapping):
             raise AssignmentError(f"an assignment must be a mapping, got {type(data).__name__}")

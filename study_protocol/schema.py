@@ -8,8 +8,8 @@ line of the file (see :mod:`study_protocol.loading`).
 from __future__ import annotations
 
 import re
-from enum import Enum
 from collections.abc import Sequence
+from enum import Enum
 from typing import Annotated, Literal
 
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, StrictStr, ValidationError, model_validator
@@ -103,7 +103,7 @@ class Condition(Frozen):
     label: Annotated[StrictStr, Field(max_length=60), AfterValidator(_check_label)]
 
     @model_validator(mode="after")
-    def _map_fits_kind(self) -> "Condition":
+    def _map_fits_kind(self) -> Condition:
         if self.kind == "action_map" and self.map is None:
             raise_rule_errors("Condition", [(
                 ("map",), "required for an action_map condition (a path relative to the protocol "
@@ -135,7 +135,7 @@ class ClockRules(Frozen):
     page_needs: tuple[Literal["view", "input"], ...] = ("view", "input")
 
     @model_validator(mode="after")
-    def _distinct(self) -> "ClockRules":
+    def _distinct(self) -> ClockRules:
         raise_rule_errors("ClockRules", _duplicates("page_needs", self.page_needs))
         return self
 
@@ -164,7 +164,7 @@ class Protocol(Frozen):
     clock: ClockRules = Field(default_factory=lambda: ClockRules())
 
     @model_validator(mode="after")
-    def _rules(self) -> "Protocol":
+    def _rules(self) -> Protocol:
         raise_rule_errors("Protocol", _condition_errors(self.conditions) + _order_errors(self)
                           + _duplicates("questionnaires", self.questionnaires)
                           + _duplicates("outcomes", self.outcomes))

@@ -57,7 +57,7 @@ class SessionState(Frozen):
     running: bool = Field(False, strict=True)
 
     @model_validator(mode="after")
-    def _consistent(self) -> "SessionState":
+    def _consistent(self) -> SessionState:
         errors: list[tuple[tuple[str | int, ...], str, object]] = []
         if (self.status == "complete") != (self.step is None):
             errors.append((("step",), "a complete session has no current step, any other has one", self.step))
@@ -72,7 +72,7 @@ class SessionState(Frozen):
         return self.model_dump(mode="json")
 
     @classmethod
-    def from_dict(cls, data: Mapping[str, Any], plan: SessionPlan | None = None) -> "SessionState":
+    def from_dict(cls, data: Mapping[str, Any], plan: SessionPlan | None = None) -> SessionState:
         """Read a dict made by :meth:`to_dict`; with ``plan``, also check the state fits it.
 
         Raises ProtocolError if it does not."""

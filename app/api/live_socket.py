@@ -48,7 +48,7 @@ async def serve_live_socket(websocket: WebSocket, runtime: LiveSession, channel:
             await websocket.send_text(json.dumps(runtime.status_message()))
             try:  # the next status after STATUS_PERIOD_S, an outbox message at once
                 message = await asyncio.wait_for(outbox.get(), STATUS_PERIOD_S)
-            except asyncio.TimeoutError:
+            except TimeoutError:
                 continue
             await websocket.send_text(json.dumps(message))
         return "session_ended"

@@ -5,9 +5,19 @@ from __future__ import annotations
 from fastapi import APIRouter
 
 from app.api.routes import (
-    auth, dashboard, data, demos, live, pages, participant, protocols, replays, session_ws, studies,
+    auth,
+    dashboard,
+    data,
+    demos,
+    live,
+    meta,
+    pages,
+    participant,
+    protocols,
+    replays,
+    session_ws,
+    studies,
 )
-from app.api.routes import meta
 
 
 def api_router() -> APIRouter:

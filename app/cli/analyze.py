@@ -39,9 +39,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from analysis.config import StatsConfig
     from analysis.labels import condition_label
     from analysis.report import write_report
-    from analysis.config import StatsConfig
     from analysis.study import analyse
     from analysis.tables import load
 

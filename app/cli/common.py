@@ -64,7 +64,8 @@ def add_training_options(parser: argparse.ArgumentParser, epochs: int) -> None:
                         help="spectral-norm bound per weight matrix; 0 switches it off (default 5)")
     parser.add_argument("--normalise", choices=("standard", "none"), default="standard",
                         help="standard: standardise states and scale velocities to unit RMS (default); "
-                             "none: train in data units (the paper mentions no normalisation); the map file records the choice")
+                             "none: train in data units (the paper mentions no normalisation); "
+                             "the map file records the choice")
     parser.add_argument("--position-scale", type=_positive, default=1.0, metavar="S",
                         help="multiply the position columns (px, py, pz) of pose data such as RoboTasks9, "
                              "which are in cm, by S: 0.01 trains in metres (default 1; changes nothing "

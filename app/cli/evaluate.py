@@ -7,8 +7,15 @@ from pathlib import Path
 
 import numpy as np
 
-from app.cli.common import (add_json_option, add_training_options, preprocessing, sizes_by_variant, train_config,
-                            variant_list, write_json)
+from app.cli.common import (
+    add_json_option,
+    add_training_options,
+    preprocessing,
+    sizes_by_variant,
+    train_config,
+    variant_list,
+    write_json,
+)
 
 ALL_VARIANTS = "scl,ae,ae_loss,noah,noah_loss"
 
@@ -129,5 +136,6 @@ def run_simteleop(args: argparse.Namespace) -> int:
     plot = plot_simteleop(results, args.plot)
     print(f"plot: {plot}")
     write_json(args.json, {"config": {**_config(args, splits), "actions": args.actions,
-                                      "sampling": args.sampling, "trajectories": args.trajectories}, "plot": str(plot), "tasks": results})
+                                      "sampling": args.sampling, "trajectories": args.trajectories},
+                           "plot": str(plot), "tasks": results})
     return 0

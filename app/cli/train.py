@@ -5,8 +5,15 @@ from __future__ import annotations
 import argparse
 import json
 
-from app.cli.common import (add_json_option, add_training_options, preprocessing, sizes_by_variant, train_config,
-                            variant_list, write_json)
+from app.cli.common import (
+    add_json_option,
+    add_training_options,
+    preprocessing,
+    sizes_by_variant,
+    train_config,
+    variant_list,
+    write_json,
+)
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:

@@ -13,7 +13,12 @@ browser's WebSocket input at a fixed rate and shown through its own viser server
 from app.live.channel import InputChannel
 from app.live.conditions import Condition, ControllerFactory, mode_label
 from app.live.errors import (
-    ConditionError, InputError, LiveError, SessionClosedError, TooManySessionsError, TrialError,
+    ConditionError,
+    InputError,
+    LiveError,
+    SessionClosedError,
+    TooManySessionsError,
+    TrialError,
 )
 from app.live.registry import LiveSessions
 from app.live.runtime import RuntimeConfig, SessionRuntime

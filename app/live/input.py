@@ -46,7 +46,15 @@ import sys
 from typing import Annotated, Any, Literal
 
 from pydantic import (
-    AllowInfNan, BaseModel, ConfigDict, Field, Strict, StrictBool, StrictInt, TypeAdapter, ValidationError,
+    AllowInfNan,
+    BaseModel,
+    ConfigDict,
+    Field,
+    Strict,
+    StrictBool,
+    StrictInt,
+    TypeAdapter,
+    ValidationError,
 )
 from pydantic_core import ErrorDetails
 

@@ -24,8 +24,8 @@ from app.live.channel import InputState
 from app.live.conditions import Condition
 from app.live.errors import InputError
 from app.live.input import PageMessage
-from app.sample import Sample
 from app.live.trial import ClockPolicy, TrialSummary
+from app.sample import Sample
 
 
 class _Pipe(BaseModel):

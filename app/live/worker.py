@@ -54,8 +54,19 @@ from app.live.conditions import Condition, ControllerFactory
 from app.live.errors import ConditionError, SessionClosedError
 from app.live.heap import freeze_long_lived
 from app.live.pipe import (
-    INPUT_UPDATES, Batch, Close, Event, Failed, FromWorker, Ready, RemoteInputState, Reply, Request, StartTrial,
-    ToWorker, TrialEnd,
+    INPUT_UPDATES,
+    Batch,
+    Close,
+    Event,
+    Failed,
+    FromWorker,
+    Ready,
+    RemoteInputState,
+    Reply,
+    Request,
+    StartTrial,
+    ToWorker,
+    TrialEnd,
 )
 from app.live.runtime import EventCallback, RuntimeConfig, SessionRuntime, TrialEndCallback
 from app.live.session import LiveSession
@@ -381,7 +392,8 @@ class WorkerSessionRuntime(LiveSession):
         summary = TrialSummary(trial_id=self._running_trial, reason="aborted", duration_s=h.get("duration_s", 0.0),
                                elapsed_s=0.0, resets=h["resets"], gripper_toggles=h["gripper_toggles"],
                                mode_switches=0, subtasks=dict(h["subtasks"]), samples=0)
-        self._deliver([Event(event="worker_lost", payload={"trial_id": self._running_trial}), TrialEnd(summary=summary)])
+        lost = Event(event="worker_lost", payload={"trial_id": self._running_trial})
+        self._deliver([lost, TrialEnd(summary=summary)])
 
     def _fail_pending(self) -> None:
         while self._pending:

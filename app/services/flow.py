@@ -13,22 +13,32 @@ from __future__ import annotations
 
 import threading
 from dataclasses import dataclass
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 
 from sqlalchemy.orm import Session
 
 from app import storage
 from app.db.models import Participant
 from study_protocol import (
-    SUBTASKS, Assignment, Protocol, SessionPlan, SessionState, Step, apply, build_plan, classify_outcome,
-    parse_protocol, replay, validate_response,
+    SUBTASKS,
+    Assignment,
+    Protocol,
+    SessionPlan,
+    SessionState,
+    Step,
+    apply,
+    build_plan,
+    classify_outcome,
+    parse_protocol,
+    replay,
+    validate_response,
 )
 
 SESSION_EVENT = "session"
 
 
 def utcnow() -> datetime:
-    return datetime.now(timezone.utc)
+    return datetime.now(UTC)
 
 
 @dataclass(frozen=True)

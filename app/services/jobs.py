@@ -96,7 +96,8 @@ class TrainingJobs:
                     job.state, job.message = "failed", said[-1] if said else "failed"
                     return
                 job.result = json.loads(report.read_text())
-                done = subprocess.run([sys.executable, "-m", "app.cli.main", "audit", job.out, "--json", str(audit)], capture_output=True, text=True)
+                done = subprocess.run([sys.executable, "-m", "app.cli.main", "audit", job.out, "--json", str(audit)],
+                                      capture_output=True, text=True)
                 if done.returncode == 0:
                     job.audit = json.loads(audit.read_text())
                 job.state, job.progress, job.message = "done", 1.0, f"saved to {job.out}"

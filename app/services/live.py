@@ -17,7 +17,7 @@ import threading
 import time
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from typing import Any
 
 from sqlalchemy.orm import Session
@@ -245,7 +245,7 @@ class LiveHub:
     def _queue_event(self, participant_id: int, kind: str, payload: dict[str, Any]) -> None:
         trial_id = payload.get("trial_id", self._trial.get(participant_id))
         self._events.put((participant_id, storage.NewEvent(kind=kind, payload=payload, trial_id=trial_id,
-                                                           time=datetime.now(timezone.utc))))
+                                                           time=datetime.now(UTC))))
 
     def _write_events(self) -> None:
         """Batches of events per participant; a batch the database refuses (it is away) is

@@ -2,8 +2,8 @@
 that an older version left half-written.
 
 Trials left running cannot go on: they become interrupted, and their sessions
-offer the same trial again as the next attempt. Before every protocol step became one transaction (:mod:`app.services.flow`), a
-step was two commits: its data row, then the ``session`` event the state is
+offer the same trial again as the next attempt. Before every protocol step became one
+transaction (:mod:`app.services.flow`), a step was two commits: its data row, then the ``session`` event the state is
 replayed from. A server killed (or a database lost) between them left a
 participant stuck: their answers stored but the state still at the
 questionnaire, or their trial ended while the state said it ran. At each start,

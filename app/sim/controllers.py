@@ -41,7 +41,7 @@ class Controller(ABC):
     def joint_velocity(self, world: World, stick: np.ndarray) -> np.ndarray:
         """(2,) stick in [-1, 1] -> (7,) joint velocity [rad/s]."""
 
-    def next_mode(self) -> None:
+    def next_mode(self) -> None:  # noqa: B027 - a no-op by design, not abstract
         """The mode button; controllers without modes ignore it."""
 
 

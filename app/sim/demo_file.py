@@ -42,7 +42,7 @@ class Trajectory:
         """All three subtasks happened."""
         return all(self.events.get(s) is not None for s in SUBTASKS)
 
-    def every(self, n: int) -> "Trajectory":
+    def every(self, n: int) -> Trajectory:
         """Every n-th sample (a lower sample rate), events unchanged."""
         return Trajectory(self.joint_positions[::n], self.gripper[::n], self.time_s[::n], dict(self.events))
 

@@ -119,7 +119,9 @@ class Demonstrator:
         q, g, t = [], [], []
 
         def log(world: World) -> None:
-            q.append(world.joint_positions()); g.append(world.gripper_opening()); t.append(world.time)
+            q.append(world.joint_positions())
+            g.append(world.gripper_opening())
+            t.append(world.time)
 
         # a slightly different start pose, reached before recording starts
         self._move(w.home + rng.uniform(-start_noise_rad, start_noise_rad, 7), 0.5, rng, monitor, lambda _: None)

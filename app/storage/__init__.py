@@ -12,31 +12,71 @@ writes the control loop's samples from a background thread.
 from app.db.enums import Outcome, ParticipantStatus, TrialKind, TrialStatus
 from app.storage._common import transaction
 from app.storage.admins import (
-    authenticate_admin, admin_by_session_token, count_failed_logins, create_admin,
-    create_login_session, end_login_session, ensure_admin, record_login_attempt,
+    admin_by_session_token,
+    authenticate_admin,
+    count_failed_logins,
+    create_admin,
+    create_login_session,
+    end_login_session,
+    ensure_admin,
+    record_login_attempt,
 )
 from app.storage.errors import (
-    ConflictError, DatabaseURLError, DuplicateSubmissionError, InvalidTokenError,
-    InvalidValueError, MigrationError, NotFoundError, ParticipantWithdrawnError,
-    SamplesNotWrittenError, StorageError, TrialStateError,
+    ConflictError,
+    DatabaseURLError,
+    DuplicateSubmissionError,
+    InvalidTokenError,
+    InvalidValueError,
+    MigrationError,
+    NotFoundError,
+    ParticipantWithdrawnError,
+    SamplesNotWrittenError,
+    StorageError,
+    TrialStateError,
 )
 from app.storage.events import NewEvent, add_event, add_events, list_events
 from app.storage.participants import (
-    ConditionPlan, condition_run, condition_runs, enrol_participant, finish_condition,
-    get_participant, list_participants, participant_by_code, participant_by_token,
-    participant_code, rotate_token, set_participant_status, start_condition, withdraw,
+    ConditionPlan,
+    condition_run,
+    condition_runs,
+    enrol_participant,
+    finish_condition,
+    get_participant,
+    list_participants,
+    participant_by_code,
+    participant_by_token,
+    participant_code,
+    rotate_token,
+    set_participant_status,
+    start_condition,
+    withdraw,
 )
 from app.storage.questionnaires import (
-    has_submitted, list_questionnaires, save_questionnaire, submitted_answers,
+    has_submitted,
+    list_questionnaires,
+    save_questionnaire,
+    submitted_answers,
 )
 from app.storage.samples import (
-    SAMPLE_COLUMNS, Sample, SampleWriter, WriterState, WriterStatus, count_samples, iter_samples,
+    SAMPLE_COLUMNS,
+    Sample,
+    SampleWriter,
+    WriterState,
+    WriterStatus,
+    count_samples,
+    iter_samples,
 )
 from app.storage.studies import create_study, get_study, list_studies, study_by_name
 from app.storage.tokens import hash_token, new_token, verify_token
 from app.storage.trials import (
-    finish_trial, get_trial, list_trials, mark_interrupted_trials, override_outcome,
-    running_trial, start_trial, study_trials,
+    finish_trial,
+    get_trial,
+    list_trials,
+    mark_interrupted_trials,
+    override_outcome,
+    running_trial,
+    start_trial,
+    study_trials,
 )
 
 __all__ = [

@@ -15,7 +15,11 @@ from app.db.enums import ParticipantStatus, TrialStatus
 from app.db.models import Assignment, ConditionRun, Participant, Study, Trial
 from app.storage._common import aware, committing, get_or_raise, require_enum, require_text
 from app.storage.errors import (
-    ConflictError, InvalidTokenError, InvalidValueError, NotFoundError, ParticipantWithdrawnError,
+    ConflictError,
+    InvalidTokenError,
+    InvalidValueError,
+    NotFoundError,
+    ParticipantWithdrawnError,
 )
 from app.storage.events import NewEvent, stage_event
 from app.storage.tokens import hash_token, new_token, verify_token

@@ -14,7 +14,9 @@ from app.db.enums import ParticipantStatus
 from app.db.models import ConditionRun, QuestionnaireResponse
 from app.storage._common import aware, committing, require_text
 from app.storage.errors import (
-    DuplicateSubmissionError, InvalidValueError, ParticipantWithdrawnError,
+    DuplicateSubmissionError,
+    InvalidValueError,
+    ParticipantWithdrawnError,
 )
 from app.storage.participants import condition_run, get_participant
 

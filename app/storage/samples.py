@@ -30,11 +30,19 @@ from sqlalchemy.orm import Session
 
 from app.db.base import utcnow
 from app.db.models import (
-    SAMPLE_INT_COLUMNS, SAMPLE_VALUE_COLUMNS, ConditionRun, Participant, Trial, TrialSample,
+    SAMPLE_INT_COLUMNS,
+    SAMPLE_VALUE_COLUMNS,
+    ConditionRun,
+    Participant,
+    Trial,
+    TrialSample,
 )
 from app.sample import Sample, sample_values
 from app.storage.errors import (
-    InvalidValueError, SamplesNotWrittenError, StorageError, first_line,
+    InvalidValueError,
+    SamplesNotWrittenError,
+    StorageError,
+    first_line,
 )
 
 if TYPE_CHECKING:  # app.db.engine imports app.storage.errors: no runtime import back

@@ -10,7 +10,13 @@ from sqlalchemy.orm import Session
 from app.db.enums import Outcome, ParticipantStatus, TrialKind, TrialStatus
 from app.db.models import ConditionRun, Participant, Trial
 from app.storage._common import (
-    aware, committing, get_or_raise, optional_seconds, require_count, require_enum, require_text,
+    aware,
+    committing,
+    get_or_raise,
+    optional_seconds,
+    require_count,
+    require_enum,
+    require_text,
 )
 from app.storage.errors import InvalidValueError, ParticipantWithdrawnError, TrialStateError
 from app.storage.events import NewEvent, stage_event

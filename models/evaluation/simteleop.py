@@ -16,7 +16,7 @@ lowest mean final distance), as the paper's Fig. 5(a) shows each model.
 
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 

@@ -2,10 +2,9 @@
 
 from __future__ import annotations
 
-from types import SimpleNamespace
-from typing import Mapping
-
+from collections.abc import Mapping
 from dataclasses import dataclass
+from types import SimpleNamespace
 
 from models.layers import Array, ParamSpec, linear_specs, mlp
 from models.registry import register

@@ -13,8 +13,8 @@ the same x, so state features are computed once):
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Mapping
 from types import SimpleNamespace
-from typing import Mapping
 
 from models.layers import Array, ParamSpec, count_params, linear_specs, mlp
 from models.sizes import Sizes, SizesError

@@ -7,9 +7,9 @@ biases, f(x, -a) = -f(x, a) and f(x, 0) = 0 hold exactly.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from types import SimpleNamespace
-from typing import Mapping
 
 import numpy as np
 

@@ -7,10 +7,9 @@ unit direction and the two directions are orthogonal.
 
 from __future__ import annotations
 
-from types import SimpleNamespace
-from typing import Mapping
-
+from collections.abc import Mapping
 from dataclasses import dataclass
+from types import SimpleNamespace
 
 from models.layers import Array, ParamSpec, linear_specs, mlp
 from models.registry import register

@@ -132,8 +132,8 @@ def test_the_codebook_decodes_every_bit_of_buttons_and_flags(tmp_path):
     buttons, flags = codebook[("samples.csv", "buttons")], codebook[("samples.csv", "flags")]
     for name, bit in BUTTON_BITS.items():
         assert f"bit{bit.bit_length() - 1} ({bit}) {name}" in buttons
-    for words, bit in (("moving back to its start pose", FLAG_RESETTING), ("gripper is commanded closed", FLAG_GRIPPER_CLOSED),
-                       ("input was stale", FLAG_STALE_INPUT)):
+    for words, bit in (("moving back to its start pose", FLAG_RESETTING),
+                       ("gripper is commanded closed", FLAG_GRIPPER_CLOSED), ("input was stale", FLAG_STALE_INPUT)):
         assert f"bit{bit.bit_length() - 1} ({bit})" in flags and words in flags
     assert "no other bit is used" in buttons and "no other bit is used" in flags
     assert codebook[("trials.csv", "mode_switches")] and codebook[("participants.csv",

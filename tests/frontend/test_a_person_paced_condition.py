@@ -85,7 +85,8 @@ def person_points(cup: np.ndarray, hand_quat: np.ndarray, scene, tip_depth: floa
     grasp = np.array([cup[0], cup[1], scene.cup_rest_z + GRASP_TIPS * scene.cup_height + tip_depth])
     above, lifted = grasp + [0, 0, 0.07], grasp + [0, 0, 0.10]
     over = np.array([scene.container_pos[0], scene.container_pos[1] + 0.03, lifted[2]])  # the mouth tips to -y
-    tipped = quat_wxyz(Rotation.from_rotvec([np.radians(120.0), 0.0, 0.0]) * rotation(hand_quat))  # about the pads' axis
+    # about the pads' axis
+    tipped = quat_wxyz(Rotation.from_rotvec([np.radians(120.0), 0.0, 0.0]) * rotation(hand_quat))
     over_bin = np.array([scene.bin_pos[0], scene.bin_pos[1], lifted[2] - 0.04])
     return [ViaPoint(above, False), ViaPoint(grasp, True), ViaPoint(lifted, True),  # close at the grasp
             ViaPoint(over, True), ViaPoint(over, True, tipped), ViaPoint(over, True, np.asarray(hand_quat)),

@@ -146,9 +146,10 @@ def test_the_view_comes_from_the_view_url_and_renders_in_a_process_of_its_own(br
             wake_pad(page)
             try:
                 clock_runs(page, 90_000)  # the view drew the scene
-            except Exception:
+            except Exception as exc:
                 page.screenshot(path=str(artifacts / "56-view-from-the-view-url-failed.png"))
-                raise AssertionError(f"the clock did not start; the page says: {page.inner_text('body')[:600]!r}")
+                said = page.inner_text("body")[:600]
+                raise AssertionError(f"the clock did not start; the page says: {said!r}") from exc
             # viser's notice of the software renderer is closed at once in a participant's view
             view = page.frame_locator(".view-frame iframe")
             view.get_by_text("Connected").first.wait_for(state="attached")

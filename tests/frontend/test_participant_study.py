@@ -250,7 +250,8 @@ def test_a_whole_short_study_in_the_browser(server, browser, axe, artifacts):
     print(f"Start to first frame, trial 2: {first_frame_s:.2f} s")
     assert first_frame_s <= START_TO_FRAME_S, first_frame_s
     # the view, from the other loopback name of the server (another site: its own renderer process)
-    assert [v for v in seen_trial["views"] if re.fullmatch(r"http://localhost:\d+/viser/[0-9a-f]{32}/", v or "")], seen_trial
+    view_url = r"http://localhost:\d+/viser/[0-9a-f]{32}/"
+    assert [v for v in seen_trial["views"] if re.fullmatch(view_url, v or "")], seen_trial
     seen = dash.evaluate("window.__seen")
     running = [t for t in seen if "trial running" in t and enrolled["code"] in t]
     assert any("ms (Method A)" in t and "training 1 of 2" in t for t in running), seen
@@ -333,7 +334,7 @@ def test_a_whole_short_study_in_the_browser(server, browser, axe, artifacts):
     for name, text in audit.texts:
         assert not REVEALING.search(text), (name, REVEALING.search(text))
     loaded = 0
-    for url, kind, body in audit.responses:
+    for url, _kind, body in audit.responses:
         if "/viser/" in url:
             # viser's own client build, byte for byte as installed (its page with the view
             # reporter first in its head): the same for everyone

@@ -13,10 +13,10 @@ from typing import Annotated
 from fastapi import APIRouter, BackgroundTasks, HTTPException, Query
 from fastapi.responses import FileResponse, HTMLResponse
 
+from analysis.errors import AnalysisError
 from app import storage
 from app.api.deps import CtxDep, CurrentAdmin, RowId, SessionDep
 from app.api.routes.pages import PAGE_HEADERS
-from analysis.errors import AnalysisError
 
 router = APIRouter(prefix="/api/admin/data", tags=["admin: data"])
 

@@ -8,7 +8,15 @@ from app import storage
 from app.api.deps import CtxDep, CurrentAdmin, RowId, SessionDep
 from app.api.link_address import participant_link
 from app.api.schemas import (
-    AnswerSummaryOut, EnrolIn, EnrolOut, LinkOut, ParticipantOut, QuestionnaireOut, StudyIn, StudyOut, TrialOut,
+    AnswerSummaryOut,
+    EnrolIn,
+    EnrolOut,
+    LinkOut,
+    ParticipantOut,
+    QuestionnaireOut,
+    StudyIn,
+    StudyOut,
+    TrialOut,
     WithdrawIn,
 )
 from app.db.models import Participant, Study
@@ -72,7 +80,8 @@ def list_participants(study_id: RowId, ctx: CtxDep, db: SessionDep, _: CurrentAd
 def answer_summary(study_id: RowId, ctx: CtxDep, db: SessionDep, _: CurrentAdmin) -> list[AnswerSummaryOut]:
     """The questionnaires so far, per condition: n, the median raw TLX and each item's median."""
     storage.get_study(db, study_id=study_id)
-    return [AnswerSummaryOut(**row) for row in answers.study_summary(db, study_id, ctx.flow.protocols.get(db, study_id))]
+    protocol = ctx.flow.protocols.get(db, study_id)
+    return [AnswerSummaryOut(**row) for row in answers.study_summary(db, study_id, protocol)]
 
 
 @router.post("/studies/{study_id}/participants", response_model=EnrolOut, status_code=201)

@@ -127,7 +127,7 @@ async def watch(url: str, seconds: float, log: FrameLog, ready: asyncio.Event | 
         while (left := end - time.monotonic()) > 0:
             try:
                 raw = await asyncio.wait_for(ws.recv(), timeout=left)
-            except (asyncio.TimeoutError, websockets.ConnectionClosed):
+            except (TimeoutError, websockets.ConnectionClosed):
                 break
             if isinstance(raw, bytes):
                 log.add(decode_frame(raw), time.monotonic())

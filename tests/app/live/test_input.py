@@ -9,7 +9,15 @@ import pytest
 
 from app.live.errors import InputError
 from app.live.input import (
-    MAX_FRAME_BYTES, NO_PRESSES, ButtonCounts, InputMessage, PingMessage, RateLimiter, VisibilityMessage, parse_message, pong,
+    MAX_FRAME_BYTES,
+    NO_PRESSES,
+    ButtonCounts,
+    InputMessage,
+    PingMessage,
+    RateLimiter,
+    VisibilityMessage,
+    parse_message,
+    pong,
     press_delta,
 )
 
@@ -164,7 +172,8 @@ def test_finite_axes_outside_the_range_are_clamped():
 
 
 def test_press_counters_give_presses_and_may_not_go_down():
-    assert press_delta(ButtonCounts(gripper=1, reset=0, mode=2), ButtonCounts(gripper=2, reset=0, mode=2)) == {"gripper": 1, "reset": 0, "mode": 0}
+    delta = press_delta(ButtonCounts(gripper=1, reset=0, mode=2), ButtonCounts(gripper=2, reset=0, mode=2))
+    assert delta == {"gripper": 1, "reset": 0, "mode": 0}
     assert press_delta(NO_PRESSES, ButtonCounts(gripper=100, reset=0, mode=0), cap=4)["gripper"] == 4
     with pytest.raises(InputError) as info:
         press_delta(ButtonCounts(gripper=3, reset=0, mode=0), ButtonCounts(gripper=1, reset=0, mode=0))

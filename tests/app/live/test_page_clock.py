@@ -173,7 +173,8 @@ def test_the_clock_rules_of_a_protocol_file():
 
     assert load_protocol("default").clock == ClockRules(wait_for_page=True, pause_when_page_away=True,
                                                         page_needs=("view", "input"))
-    text = load_protocol_text("short").replace("questionnaires:", "clock: {page_needs: [input, input]}\nquestionnaires:")
+    text = load_protocol_text("short").replace("questionnaires:",
+                                               "clock: {page_needs: [input, input]}\nquestionnaires:")
     with pytest.raises(ProtocolError, match="page_needs"):
         parse_protocol(text)
     text = load_protocol_text("short").replace("questionnaires:", "clock: {page_needs: [sound]}\nquestionnaires:")

@@ -12,7 +12,7 @@ import pytest
 from pydantic import ValidationError
 
 from app.live.channel import InputChannel, InputState
-from app.live.pipe import INPUT_UPDATES, Request, RemoteInputState, SetInput
+from app.live.pipe import INPUT_UPDATES, RemoteInputState, Request, SetInput
 
 
 def frames() -> list[str | bytes]:

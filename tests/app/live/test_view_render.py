@@ -2,7 +2,8 @@
 
 The task scene through the relay, with the view reporter first in viser's page as the
 app serves it, in Debian's chromium (headless: SwiftShader), the arm moving: the view
-asks for a context without antialiasing, at half the pixels, and renders well above what viser's default drew here (0.3-0.6 frames/s;
+asks for a context without antialiasing, at half the pixels, and renders well above what viser's default drew
+here (0.3-0.6 frames/s;
 about 14 to 19 frames/s with the participant's view on this 2-core machine at load 2 to 6, docs/performance.md
 "bench client"). The floor, 4 frames/s, holds on a loaded machine and fails if the
 shadows, the environment map or the full-size antialiased canvas come back (each alone

@@ -59,8 +59,8 @@ def test_bad_input_is_refused_in_the_server_and_never_moves_the_arm(worker):
     worker.start_trial(12, 1.0, Condition.mode_switching()).result(10)
     channel = worker.open_input()
     replies = []
-    for k, bad in enumerate(['{"type": "input", "seq": 1, "axes": [NaN, 0]}', "not json", b"\x00" * 50,
-                             input_frame(5, axes=("left", 0.0))]):
+    for bad in ('{"type": "input", "seq": 1, "axes": [NaN, 0]}', "not json", b"\x00" * 50,
+                input_frame(5, axes=("left", 0.0))):
         replies += channel.receive(bad)
     assert len(replies) == 4 and all(r["type"] == "error" for r in replies)
     log.wait_summary(timeout=10)

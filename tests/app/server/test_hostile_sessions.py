@@ -32,6 +32,10 @@ clock: {wait_for_page: false, pause_when_page_away: false}
 """
 
 
+def bearer(token: str) -> dict[str, str]:
+    return {"Authorization": f"Bearer {token}"}
+
+
 def wait_for(predicate, timeout_s: float = 20.0, what: str = "condition"):
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
@@ -112,7 +116,7 @@ def test_a_changed_admin_password_ends_the_login_sessions(tmp_path: Path):
     try:
         login = httpx.post(old.url + "/api/admin/login", json={"username": "admin", "password": ADMIN_PASSWORD})
         token = login.headers["X-Session-Token"]
-        assert httpx.get(old.url + "/api/admin/studies", headers={"Authorization": f"Bearer {token}"}).status_code == 200
+        assert httpx.get(old.url + "/api/admin/studies", headers=bearer(token)).status_code == 200
     finally:
         old.stop()
     new_password = ADMIN_PASSWORD + "-changed"
@@ -125,11 +129,11 @@ def test_a_changed_admin_password_ends_the_login_sessions(tmp_path: Path):
         again = httpx.post(new.url + "/api/admin/login", json={"username": "admin", "password": new_password})
         assert again.status_code == 200
         fresh = again.headers["X-Session-Token"]
-        assert httpx.get(new.url + "/api/admin/studies", headers={"Authorization": f"Bearer {fresh}"}).status_code == 200
+        assert httpx.get(new.url + "/api/admin/studies", headers=bearer(fresh)).status_code == 200
     finally:
         new.stop()
     same = LocalServer(url, tmp_path, admin_password=new_password).start()  # the same password: kept
     try:
-        assert httpx.get(same.url + "/api/admin/studies", headers={"Authorization": f"Bearer {fresh}"}).status_code == 200
+        assert httpx.get(same.url + "/api/admin/studies", headers=bearer(fresh)).status_code == 200
     finally:
         same.stop()

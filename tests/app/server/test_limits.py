@@ -52,7 +52,7 @@ def first_answer(server: ServerProcess, head: bytes, body_parts: list[bytes] = (
                 length = re.search(rb"(?i)\r\ncontent-length: *(\d+)", answer[:head_end])
                 if head_end >= 0 and length and len(answer) >= head_end + 4 + int(length[1]):
                     break
-        except (socket.timeout, ConnectionResetError):
+        except (TimeoutError, ConnectionResetError):
             pass
         return answer
 

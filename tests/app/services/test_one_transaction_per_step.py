@@ -17,7 +17,13 @@ from app.services import repair
 from app.services.flow import Flow, StartedTrial
 from study_protocol import TransitionError, classify_outcome
 from tests.app.services.conftest import (
-    InjectedFault, answers_of, next_step, run_step, session_events, snapshot, where_now,
+    InjectedFault,
+    answers_of,
+    next_step,
+    run_step,
+    session_events,
+    snapshot,
+    where_now,
 )
 
 #: short protocol: consent, 4 conditions x (2 trials, 2 questionnaires), final

@@ -128,7 +128,8 @@ def test_the_public_url_must_be_an_http_address():
 
 
 @pytest.mark.parametrize(("base", "kinds"), [
-    ("http://127.0.0.1:8000", ["loopback"]), ("http://localhost:8000", ["loopback"]), ("http://[::1]:8000", ["loopback"]),
+    ("http://127.0.0.1:8000", ["loopback"]), ("http://localhost:8000", ["loopback"]),
+    ("http://[::1]:8000", ["loopback"]),
     ("http://192.0.2.2:8000", ["insecure"]), ("http://lab-host:8000", ["insecure"]),
     ("https://192.0.2.2:8443", []), ("https://study.lab.example", []),
 ])
