@@ -209,7 +209,7 @@ def _image(name: str, figure: Figure | bytes) -> str:
     data = base64.b64encode(png).decode("ascii")
     caption = escape(_CAPTIONS.get(name, name))
     # the caption says what the figure shows; the image's text alternative points to it
-    return (f'<figure><img alt="Figure: {caption}" src="data:image/png;base64,{data}">'
+    return (f'<figure id="figure-{escape(name)}"><img alt="Figure: {caption}" src="data:image/png;base64,{data}">'
             f"<figcaption>{caption}</figcaption></figure>")
 
 

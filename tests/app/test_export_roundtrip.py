@@ -148,7 +148,7 @@ def test_the_export_round_trips_into_the_same_analysis(database, tmp_path, capsy
     assert tests["within.friedman.nasa_tlx"]["n"] == 5
     assert any("interrupted" in note for note in from_db["notes"])
     assert (tmp_path / "csv" / "report.html").is_file()
-    assert "trajectories" in (tmp_path / "csv" / "report.html").read_text()
+    assert 'id="figure-trajectories"' in (tmp_path / "csv" / "report.html").read_text()
 
 
 def test_the_export_holds_codes_only_and_neutralises_formulas(database, tmp_path):
