@@ -36,8 +36,8 @@ def test_the_dashboard_warns_of_a_database_outage_and_a_trial_ending_in_it_is_ke
         dashboard = ctx.new_page()
         dashboard.goto(server.url + "/admin/live")
         dashboard.wait_for_selector("#writer")
+        started = time.monotonic()  # before the request: the server's clock starts inside it
         assert httpx.post(base + "/trials/c1.trial1/start", timeout=30).json()["running"]
-        started = time.monotonic()
         time.sleep(2.0)
         assert dashboard.locator("#health").count() == 0  # all well: no banner
 
@@ -52,7 +52,7 @@ def test_the_dashboard_warns_of_a_database_outage_and_a_trial_ending_in_it_is_ke
         dashboard.screenshot(path=str(artifacts / "30-dashboard-database-outage.png"))
         # the trial's time runs out while the database is away
         wait_for(lambda: not participant.of("status")[-1]["running"], TRIAL_S + 10, "the trial's end")
-        assert time.monotonic() - started >= TRIAL_S
+        assert time.monotonic() - started >= TRIAL_S  # it ran out: the outage did not end it early
         private_postgres.start()
         banner.wait_for(state="detached", timeout=30_000)  # the banner goes once it is back
 
