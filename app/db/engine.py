@@ -20,7 +20,7 @@ from sqlalchemy.engine import make_url
 from sqlalchemy.exc import ArgumentError
 from sqlalchemy.orm import Session, sessionmaker
 
-from app.storage.errors import DatabaseURLError
+from app.db.errors import DatabaseURLError
 
 #: drivers accepted as given, and the spellings rewritten to them
 _POSTGRES_ALIASES = {"postgres", "postgresql", "postgresql+psycopg"}

@@ -18,7 +18,7 @@ from sqlalchemy import URL
 from sqlalchemy.exc import OperationalError
 
 from app.db.engine import make_engine, normalise_url
-from app.storage.errors import MigrationError, first_line
+from app.db.errors import MigrationError, first_line
 
 #: the folder of env.py and versions/
 MIGRATIONS_DIR = Path(__file__).resolve().parent.parent / "migrations"

@@ -1,24 +1,14 @@
-"""Exceptions of the storage layer: one hierarchy, each with a message a person can act on."""
+"""Exceptions of the storage layer: one hierarchy, each with a message a person can act on.
+
+Its base and the database layer's own errors come from :mod:`app.db.errors`."""
 
 from __future__ import annotations
 
+from app.db.errors import DatabaseURLError, MigrationError, StorageError, first_line
 
-def first_line(exc: BaseException) -> str:
-    """The first line of an exception's message (a driver's error can span many), or its type."""
-    lines = str(exc).strip().splitlines()
-    return lines[0] if lines else type(exc).__name__
-
-
-class StorageError(Exception):
-    """Base of every error raised by :mod:`app.storage` and :mod:`app.db`."""
-
-
-class DatabaseURLError(StorageError, ValueError):
-    """A database URL that is malformed or names a backend other than SQLite or PostgreSQL."""
-
-
-class MigrationError(StorageError, RuntimeError):
-    """The database schema cannot be brought to the version this code expects."""
+__all__ = ["ConflictError", "DatabaseURLError", "DuplicateSubmissionError", "InvalidTokenError",
+           "InvalidValueError", "MigrationError", "NotFoundError", "ParticipantWithdrawnError",
+           "SamplesNotWrittenError", "StorageError", "TrialStateError", "first_line"]
 
 
 class InvalidValueError(StorageError, ValueError):
