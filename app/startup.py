@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import secrets
 import sys
-from importlib import resources
-from pathlib import Path
 
 from sqlalchemy import select
 
@@ -15,22 +13,10 @@ from app.db import Database
 from app.db.models import AdminUser
 from app.services import repair
 from app.services.flow import Flow
-from study_protocol import Protocol, assign, bundled_protocols, parse_protocol
+from app.services.protocols import protocol_text
+from study_protocol import parse_protocol
 
 DEFAULT_STUDY = "default study"
-
-
-def protocol_text(name_or_path: str) -> tuple[str, str]:
-    """(protocol name, YAML text) of a bundled protocol (``default``, ``short``) or a file."""
-    if name_or_path in bundled_protocols():
-        text = resources.files("study_protocol").joinpath("protocols", f"{name_or_path}.yaml").read_text()
-        return name_or_path, text
-    path = Path(name_or_path)
-    try:
-        return path.stem, path.read_text()
-    except OSError as exc:
-        raise FileNotFoundError(f"protocol {name_or_path!r} is neither a bundled protocol "
-                                f"({', '.join(bundled_protocols())}) nor a readable file: {exc}") from exc
 
 
 def ensure_admin_account(db: Database, settings: Settings) -> str | None:
@@ -61,13 +47,6 @@ def ensure_default_study(db: Database, settings: Settings) -> int:
         # a bad protocol stops the start with its line and field
         parse_protocol(text, name, max_steps=settings.max_protocol_steps)
         return storage.create_study(s, name=DEFAULT_STUDY, protocol_name=name, protocol_yaml=text).id
-
-
-def condition_plan(protocol: Protocol, enrolment_index: int) -> storage.ConditionPlan:
-    """The counterbalanced order (and labels) for the ``enrolment_index``-th participant."""
-    a = assign(protocol, enrolment_index)
-    return storage.ConditionPlan(condition_order=a.order, method=a.method, latin_square_row=a.row,
-                                 seed=a.seed, labels=[protocol.condition(c).label for c in a.order])
 
 
 def recover(db: Database, flow: Flow) -> list[int]:

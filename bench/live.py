@@ -41,7 +41,7 @@ PASSWORD_ENV = "TELEOP_STUDY_ADMIN_PASSWORD"
 
 def bench_protocol(trial_s: float) -> str:
     """The short protocol with one training trial of ``trial_s`` [s] per condition."""
-    from app.startup import protocol_text
+    from app.services.protocols import protocol_text
 
     data = yaml.safe_load(protocol_text("short")[1])
     data["name"] = "bench-live"

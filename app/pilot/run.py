@@ -46,7 +46,7 @@ class PilotConfig:
 
 
 def _study(admin: AdminAPI, protocol: str) -> dict:
-    from app.startup import protocol_text
+    from app.services.protocols import protocol_text
 
     name, text = protocol_text(protocol)
     studies = admin.studies()

@@ -13,6 +13,8 @@ APP = Path(__file__).resolve().parents[2] / "app"
 FORBIDDEN = {
     "db": ("app.storage", "app.services", "app.live", "app.api", "app.startup", "app.main"),
     "storage": ("app.services", "app.live", "app.api", "app.startup", "app.main"),
+    "services": ("app.api", "app.startup", "app.main"),
+    "api": ("app.startup", "app.main"),  # the routes take domain helpers from app.services
 }
 
 

@@ -8,7 +8,7 @@ from app import storage
 from app.api.deps import CtxDep, CurrentAdmin
 from app.api.schemas import ProtocolCheckIn, ProtocolCheckOut, ProtocolProblemOut
 from app.services.protocol_check import check_protocol
-from app.startup import protocol_text
+from app.services.protocols import protocol_text
 from study_protocol import bundled_protocols
 
 router = APIRouter(prefix="/api/admin/protocols", tags=["admin: protocols"])

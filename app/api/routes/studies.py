@@ -21,8 +21,8 @@ from app.api.schemas import (
 )
 from app.db.models import Participant, Study
 from app.services import answers
+from app.services.protocols import condition_plan, protocol_text
 from app.services.wording import status_text, step_text
-from app.startup import condition_plan, protocol_text
 from study_protocol import bundled_protocols, parse_protocol
 
 router = APIRouter(prefix="/api/admin", tags=["admin: studies"])

@@ -14,7 +14,7 @@ import yaml
 from websockets.sync.client import connect
 
 from app.pilot.page_input import BUTTONS, FrameClock, input_frame, page_frame, ws_base
-from app.startup import protocol_text
+from app.services.protocols import protocol_text
 
 
 def protocol_file(folder: Path, trial_s: float | None, name: str = "faults",

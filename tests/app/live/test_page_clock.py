@@ -183,7 +183,7 @@ def test_the_clock_rules_of_a_protocol_file():
 
 
 def load_protocol_text(name: str) -> str:
-    from app.startup import protocol_text
+    from app.services.protocols import protocol_text
 
     return protocol_text(name)[1]
 

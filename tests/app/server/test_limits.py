@@ -16,7 +16,7 @@ from websockets.sync.client import connect
 
 from app.api.socket_cap import LINK_BUSY
 from app.pilot.page_input import ws_base
-from app.startup import protocol_text
+from app.services.protocols import protocol_text
 from tests.app.server.conftest import ServerProcess
 from tests.app.server.test_study_e2e import enrol
 

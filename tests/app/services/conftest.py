@@ -13,7 +13,7 @@ from app import storage
 from app.db import Database
 from app.db.models import Participant
 from app.services.flow import Flow, Where
-from app.startup import condition_plan, protocol_text
+from app.services.protocols import condition_plan, protocol_text
 from study_protocol import get_instrument, parse_protocol
 
 #: the tables a protocol step writes (the samples are the live loop's, not a step's)

@@ -8,7 +8,7 @@ import pytest
 from app import storage
 from app.services import answers
 from app.services.flow import Flow
-from app.startup import condition_plan, protocol_text
+from app.services.protocols import condition_plan, protocol_text
 from study_protocol import parse_protocol
 from tests.app.services.conftest import answers_of, next_step, run_step, where_now
 

@@ -46,9 +46,10 @@ def test_unattended_and_surplus_replays_are_closed(track):
             time.sleep(0.1)
         assert hub.port_of_key(first.key) is None and not listening(port)
 
-        kept = [hub.open(k, track) for k in (2, 3)]
-        for replay in kept:
-            assert hub.attach(replay.key) is replay
+        kept = []
+        for k in (2, 3):  # each attached at once: opening one can take longer than 1 s on a busy machine
+            kept.append(hub.open(k, track))
+            assert hub.attach(kept[-1].key) is kept[-1]
         newest = hub.open(4, track)  # a third: the oldest of the two goes
         assert hub.open_keys == [kept[1].key, newest.key]
         hub.detach(kept[1].key)  # its page left
