@@ -1,22 +1,11 @@
 """Rank tests across the mappings: the paper's, and the ones that fit a within-subjects design.
 
-- The paper's: Kruskal-Wallis, then Dunn's test (:func:`scikit_posthocs.posthoc_dunn`)
-  without a correction by default: the paper names none (and scikit-posthocs applies
-  none unless asked). The pairs' p-values under Bonferroni and Holm are kept beside
-  the chosen correction's (``PairResult.p_by_correction``), since the paper's
-  significant pairs may not survive a correction.
-- Every participant used every mapping, so the ratings are paired: the
-  Friedman test, then paired post-hoc tests: Wilcoxon signed-rank with Holm's
-  correction (default) or Conover's test on the Friedman ranks
-  (:func:`scikit_posthocs.posthoc_conover_friedman`). Kendall's W and the
-  matched-pairs rank-biserial correlation give the effect sizes. Wilcoxon is
-  the default because it tests each pair on that pair's own differences, which
-  is what its rank-biserial effect size describes; Conover's p-value for a pair
-  depends on the other conditions' ranks too.
-
-Input is a participants x conditions table (:func:`analysis.measures.wide`).
-A test that cannot be computed (fewer than two conditions, every value equal)
-gives ``p_value=None`` and a ``note`` instead of an exception.
+The paper's Kruskal-Wallis then Dunn's test, uncorrected by default as in the paper
+(the Bonferroni and Holm p-values kept beside); and, since every participant used every
+mapping, the Friedman test then paired post-hoc tests (Wilcoxon signed-rank with Holm, the
+default, or Conover's), with Kendall's W and rank-biserial effect sizes. Input is a
+participants x conditions table (:func:`analysis.measures.wide`); a test that cannot be
+computed gives ``p_value=None`` and a ``note``. Why Wilcoxon: docs/design.md, "analysis/stats.py".
 """
 
 from __future__ import annotations

@@ -1,32 +1,10 @@
 """The server's settings, read once from the environment (:func:`load_settings`).
 
-| variable | default |
-|---|---|
-| ``DATABASE_URL`` (or ``TELEOP_STUDY_DATABASE_URL``) | ``sqlite:///teleop-study.db`` (working dir) |
-| ``TELEOP_STUDY_ADMIN_PASSWORD`` | required outside development |
-| ``TELEOP_STUDY_ADMIN_USERNAME`` | ``admin`` |
-| ``TELEOP_STUDY_HOST`` / ``TELEOP_STUDY_PORT`` | ``127.0.0.1`` / ``8000`` |
-| ``TELEOP_STUDY_DATA_DIR`` | ``teleop-study-data`` (exports) |
-| ``TELEOP_STUDY_ENV`` | ``production``; ``development`` also accepts a weak admin password |
-| ``TELEOP_STUDY_MAP_ROOT`` | the project folder: a condition's ``map: maps/noah`` is relative to it |
-| ``TELEOP_STUDY_PROTOCOL`` | ``default``: the protocol of the study made at the first start |
-| ``TELEOP_STUDY_DATABASE_STATEMENT_TIMEOUT_S`` | ``10``: PostgreSQL cancels a statement of the server (a lock wait included) after this [s] |
-| ``TELEOP_STUDY_LIVE_WORKERS`` | ``true``: each live session in a worker process of its own (``false``: threads of the server) |
-| ``TELEOP_STUDY_LIVE_IDLE_CLOSE_S`` | ``60``: a live session whose page has gone this long [s], outside a trial, is closed |
-| ``TELEOP_STUDY_LIVE_AWAY_CLOSE_S`` | ``600``: the same with a trial running (it ends as aborted and is offered again) |
-| ``TELEOP_STUDY_MAX_PROTOCOL_STEPS`` | ``300``: the most steps (consent, trials, questionnaires, the end) a protocol's session may have; a larger protocol is refused when a study is made |
-| ``TELEOP_STUDY_API_DOCS`` | ``true``: ``/docs`` and ``/redoc``, their assets served by the server itself (offline); ``false`` turns them off |
-| ``TELEOP_STUDY_MAX_BODY_BYTES`` | ``2097152`` (2 MiB): a larger request body is refused with 413 before it is read |
-| ``TELEOP_STUDY_MAX_SOCKETS_PER_LINK`` | ``4``: WebSockets one participant link may have opening or open at once |
-| ``TELEOP_STUDY_ALLOWED_ORIGINS`` | none: origins besides the server's own that may send admin writes, comma-separated (``https://study.example.org``, the public address behind a proxy) |
-| ``TELEOP_STUDY_PUBLIC_URL`` | none: the address participants reach (``https://study.example.org``); every link and QR code uses it, else the address the dashboard was opened on |
-| ``TELEOP_STUDY_VIEW_URL`` | none: a second address of this same server on another host name (``https://view.study.example.org``); pages load the 3-D view from it, so that the browser renders the view in a process of its own and a slow renderer never holds the page's input (on a loopback name the other loopback name serves, without this) |
-| ``TELEOP_STUDY_TLS_CERTFILE`` / ``TELEOP_STUDY_TLS_KEYFILE`` | none: serve HTTPS with this certificate and key (PEM files; both or neither) |
-| ``TELEOP_STUDY_TRUSTED_PROXIES`` | none: addresses or networks (``10.0.0.5``, ``172.16.0.0/12``) whose ``X-Forwarded-For`` and ``X-Forwarded-Proto`` are believed, comma-separated |
-
-A well-known or short admin password ("admin", "changeme"...) is refused outside
-development. Left unset, one is generated at the first start, printed once, and
-only its hash is kept; later starts keep the stored account.
+Each setting is an environment variable, ``TELEOP_STUDY_`` and the field's name in capitals
+(``DATABASE_URL`` for the database); the README's "Settings" lists each with its default.
+A bad value is a :class:`ConfigError` that names the variable. A well-known or short admin
+password is refused outside development; left unset, one is generated at the first
+start, printed once, and only its hash is kept.
 """
 
 from __future__ import annotations

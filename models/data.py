@@ -1,17 +1,11 @@
 """Demonstration data: loading, k-sample finite differences, splits and preprocessing
 (:mod:`models.preprocessing`).
 
-Two sources, both read where they lie:
-
-- a ``.npy`` array (demonstrations, samples, dim), such as one task of
-  RoboTasks9, or a folder of them (one file per task);
-- the project's own demonstration file (``.npz``, written by
-  ``teleop-study demos generate``): ``joint_positions`` (N, 7) and optionally
-  ``gripper`` (N,), both concatenated over trajectories, ``lengths`` (D,)
-  samples per trajectory, and ``sample_period_s`` (scalar, seconds).
-
-Interaction tuples are (x_i, xdot_i) with xdot_i = x_{i+k} - x_i, so xdot is in
-data units per k samples; ``sample_period_s * k`` converts it to per second.
+Two sources, read where they lie: a ``.npy`` array (demonstrations, samples, dim), such as
+one task of RoboTasks9, or a folder of them; and the project's own demonstration file
+(``.npz``, from ``teleop-study demos generate``). Interaction tuples are (x_i, xdot_i) with
+xdot_i = x_{i+k} - x_i, in data units per k samples; ``sample_period_s * k`` converts
+them to per second. The file's fields: docs/design.md, "models/data.py".
 """
 
 from __future__ import annotations

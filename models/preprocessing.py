@@ -1,18 +1,11 @@
 """Preprocessing of interaction tuples before training: the choice and the affine map it fits.
 
-Two choices, recorded in every map file (``map.json`` ``preprocessing``):
-
-- ``normalise``: ``standard`` (x standardised, xdot divided by its RMS; the project's
-  default) or ``none`` (states and velocities in data units, as the paper trained:
-  it mentions no normalisation);
-- ``position_scale`` S: multiplies the position columns of pose data (RoboTasks9's
-  px, py, pz, in cm: ``0.01`` trains in metres). Under ``standard`` it changes
-  nothing (standardising undoes any scale); under ``none`` it sets the units.
-
-Either way the result is one :class:`Normalisation` in *data units*,
-``x_n = (x - x_mean) / x_std`` and ``xdot_n = xdot / xdot_scale``, so the deployed
-map takes and returns data units whatever was chosen; the trained decoder and the
-MSEs are in the training units (``x_n``, ``xdot_n``).
+Two choices, recorded in every ``map.json``: ``normalise`` (``standard``, the default: x
+standardised, xdot divided by its RMS; or ``none``: data units, as the paper) and
+``position_scale`` S for the position columns of pose data (RoboTasks9 is in cm: ``0.01``
+trains in metres). Either way the result is one :class:`Normalisation` in data units, so
+the deployed map takes and returns data units; the decoder and the MSEs are in training
+units. More: docs/design.md section 1.1 and "models/preprocessing.py".
 """
 
 from __future__ import annotations

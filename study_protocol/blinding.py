@@ -1,19 +1,10 @@
 """Single-blind labels: a label a participant sees must not give away the action map.
 
-A label is compared with each name by what it *looks like*, its skeleton:
-
-- compatibility forms folded and accents dropped (NFKD): full-width ``ＮＯＡＨ`` and
-  mathematical ``𝐍𝐎𝐀𝐇`` read ``NOAH``, ``Nöah`` reads ``Noah``;
-- each remaining non-ASCII letter replaced by its ASCII look-alike from the Unicode
-  confusables (the ``confusable-homoglyphs`` package): Cyrillic ``НОАН`` and Greek
-  ``ΝΟΑΗ`` read ``NOAH``;
-- lower case; then, for the comparison with names, digits that stand for letters
-  (``n0ah``, ``5cl``: 0 o, 1 l, 3 e, 4 a, 5 s, 7 t, 8 b) and ``i`` read as ``l``.
-
-Names are compared as words (runs of letters and digits): a label gives a name away
-when some run of its whole words, joined, spells the name. So ``"Method NOAH"``,
-``"N O A H"``, ``"N-O-A-H"``, ``"no\u200bah"`` and ``"AE (Loss)"`` all match, while
-``"Method A"`` matches neither ``ae`` nor, as ``"Method A, easy"``, anything.
+A label is compared with each name by its skeleton, what it looks like (NFKD, the ASCII
+look-alikes of the Unicode confusables from ``confusable-homoglyphs``, lower case, digits
+for letters), and as words: a run of its whole words that spells a name gives it away
+(``"N O A H"``, ``"n0ah"``), while ``"Method A"`` matches nothing.
+The rules with their examples: docs/design.md section 1.3 and "study_protocol/blinding.py".
 """
 
 from __future__ import annotations

@@ -1,16 +1,10 @@
 """Reading protocol files: YAML text -> a validated :class:`Protocol`.
 
-A bad file raises :class:`ProtocolFileError` whose message names the line and the
-field, like ``protocol.yaml line 14, conditions[2].speed_gain: Input should be
-greater than 0``. Lines come from the YAML node tree (``yaml.compose``), so a
-pydantic error location such as ``("conditions", 2, "speed_gain")`` is mapped to
-the line of that key; a missing key is reported at the line of the mapping that
-should hold it.
-
-A file is never trusted: one over :data:`MAX_PROTOCOL_CHARS` or nested deeper than
-:data:`MAX_NESTING` is refused before it is composed (PyYAML composes recursively), and
-a caller may cap the steps a participant goes through (``max_steps``: every step is
-replayed for each request of the participant's page).
+A bad file raises :class:`ProtocolFileError` naming the line and the field (``protocol.yaml
+line 14, conditions[2].speed_gain: ...``), mapped from pydantic's error location through
+the YAML node tree. A file is never trusted: one over :data:`MAX_PROTOCOL_CHARS` or nested
+deeper than :data:`MAX_NESTING` is refused before it is composed, and a caller may cap the
+steps (``max_steps``). More: docs/design.md, "study_protocol/loading.py".
 """
 
 from __future__ import annotations

@@ -1,24 +1,11 @@
 """The session state machine: pure functions from (plan, state, action) to a new state.
 
-A session walks the steps of its :class:`SessionPlan` in order. The actions:
-
-- ``consent`` (consent step): go to the next step;
-- ``start_trial`` (trial step): attempt n+1 of the trial runs;
-- ``finish_trial`` (trial step, an attempt running): the trial is done, go to the next step;
-- ``interrupt_trial`` (trial step, an attempt running): the attempt ended early (a crash),
-  the same trial is started again as the next attempt;
-- ``submit_questionnaire`` (questionnaire step): go to the next step;
-- ``finish`` (final step): the session is complete (terminal);
-- ``withdraw`` (any step): the session is withdrawn (terminal).
-
-Every action except ``withdraw`` names the step it is for, and that step must be
-the current one: steps cannot be skipped, repeated or gone back to, and nothing
-happens after withdrawal or completion. A forbidden action raises
-:class:`TransitionError` naming the current step and the attempted action.
-
-States are immutable: every transition returns a new :class:`SessionState`.
-A state is a small dict (:meth:`SessionState.to_dict`), and :func:`replay`
-rebuilds it from the stored events.
+A session walks the steps of its :class:`SessionPlan` in order, through the actions
+``consent``, ``start_trial``, ``finish_trial``, ``interrupt_trial`` (a crash: the trial
+runs again as the next attempt), ``submit_questionnaire``, ``finish`` and ``withdraw``.
+Steps cannot be skipped, repeated or gone back to; a forbidden action raises
+:class:`TransitionError`. States are immutable, and :func:`replay` rebuilds one from the
+stored events. Each action's rule: docs/design.md, "study_protocol/session.py".
 """
 
 from __future__ import annotations

@@ -1,26 +1,12 @@
 """Refuse writes to the experimenter's API that a page of another origin makes the
 browser send (cross-site request forgery).
 
-The login cookie is ``SameSite=Strict``, but a page on another port of the same host
-is the *same site*: its form would be sent with the cookie. So every state-changing
-request under ``/api/admin`` (any method but GET, HEAD and OPTIONS, bodyless ones
-included: trial abort, start-trial, demos, logout) and the handshake of the
-experimenter's sockets (``/ws/demo/...``, ``/ws/admin/...``, which the cookie authorises) are
-checked here, first match wins (the rule of Go's ``net/http.CrossOriginProtection``):
-
-1. ``Origin`` is one of ``TELEOP_STUDY_ALLOWED_ORIGINS`` (a public address behind a
-   proxy): allowed.
-2. ``Sec-Fetch-Site`` is sent (every current browser): allowed only when it is
-   ``same-origin`` (the server's own pages) or ``none`` (typed by the user).
-3. ``Origin`` is sent: allowed only when its host (and port) is the request's ``Host``.
-   ``Origin: null`` (a sandboxed frame, a no-referrer page) is refused.
-4. ``Referer`` is sent (an old browser without ``Origin``): as for ``Origin``.
-5. None of these headers: allowed. Browsers send ``Origin`` with every request that is
-   not a GET or HEAD, same-origin or not, so this is a script (the CLI, curl, the
-   tests), which holds no one else's cookie.
-
-A custom header or a token in each form would do as well but needs every client to
-send it; this needs nothing of the dashboard's pages, the CLI or the tests.
+``SameSite=Strict`` alone lets a page on another port of the same host through, so every
+state-changing ``/api/admin`` request and the handshake of the experimenter's sockets is
+checked as Go's ``net/http.CrossOriginProtection`` does: an allowed origin
+(``TELEOP_STUDY_ALLOWED_ORIGINS``), else ``Sec-Fetch-Site``, else ``Origin`` or ``Referer``
+against ``Host``; a request with none of these headers is a script and passes.
+The rules in order, and why no token: docs/design.md, "app/api/cross_origin.py".
 """
 
 from __future__ import annotations

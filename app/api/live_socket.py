@@ -1,16 +1,10 @@
 """The loop both live WebSockets share (the participant's and the experimenter's recording
 stick): frames in to an input channel, ``status`` out about ten times a second.
 
-Frames go to :meth:`app.live.channel.InputChannel.receive`, which validates them (a bad
-frame gets an ``error`` reply and never moves the robot); its replies go back at once.
-``outbox`` carries other messages to send as soon as they come (a ``control`` message
-when another tab takes over). When the socket closes the channel is closed: the stick
-is released and the robot stops.
-
-The socket is never left to drop: when the live session ends under it (the participant
-finished, the session was stopped, its worker died), :func:`serve_live_socket` says so and
-the caller closes it with a code that tells the page whether to come back; a frame the
-server fails on closes it with 1011 and a reason.
+A bad frame gets an ``error`` reply and never moves the robot; a closed socket releases
+the stick and the robot stops. When the live session ends under the socket,
+:func:`serve_live_socket` says so and the caller closes it with a code that tells the page
+whether to come back. More: docs/design.md, "app/api/live_socket.py".
 """
 
 from __future__ import annotations

@@ -1,16 +1,10 @@
 """At most a few WebSockets per participant link at once.
 
-A link open in a second tab takes control from the first (:mod:`app.live.control`),
-and a page that reconnects may for a while have its old, dead connection still
-counted until the server notices it has gone; beyond those, nothing needs more
-connections. A client that opens hundreds with one token would each cost a handshake
-with database work and a place in the seats, so past the cap a connection is
-accepted only to be closed at once with :data:`LINK_BUSY` and a reason the page can
-show. Connections count from the first moment of the handshake (still opening) until
-they close.
-
-:func:`capped_per_link` wraps the socket's handler; :class:`LinkSockets` (kept on
-``app.state.link_sockets``) counts.
+A second tab, and a reconnecting page whose dead connection the server has not noticed
+yet, are all a link needs; past the cap (``TELEOP_STUDY_MAX_SOCKETS_PER_LINK``) a connection
+is accepted only to be closed at once with :data:`LINK_BUSY` and a reason the page can
+show, so one token cannot cost hundreds of handshakes. :func:`capped_per_link` wraps the
+socket's handler; :class:`LinkSockets` counts. More: docs/design.md, "app/api/socket_cap.py".
 """
 
 from __future__ import annotations

@@ -1,42 +1,11 @@
 """The participant's WebSocket messages: pydantic models (one union on ``type``, unknown
 fields refused, numbers finite), parsed once here at the edge, and the pure rules on them.
 
-Client -> server, one JSON object per text (or UTF-8 binary) frame of at most
-:data:`MAX_FRAME_BYTES`::
-
-    {"type": "input", "seq": 17, "t": 12345.6, "axes": [0.5, -0.25],
-     "buttons": {"gripper": 3, "reset": 0, "mode": 1}}
-    {"type": "ping", "t": 12345.6, "rtt_ms": 18.5}        # rtt_ms optional
-    {"type": "visibility", "hidden": true}
-    {"type": "page", "view": true, "input": "gamepad", "render_fps": 24.5}
-
-- ``seq``: integer in [0, 2**53], increasing within a connection (older ones are ignored);
-- ``t``: the client's clock [ms] (``performance.now()``), echoed in the pong;
-- ``axes``: the stick (2,), after the client's deadzone; finite values outside
-  [-1, 1] are clamped;
-- ``buttons``: **press counters**, not states: how many times each button was
-  pressed since this WebSocket connection opened (the client starts them at 0
-  on every new connection). The server applies the difference to the last
-  accepted message, so a press is never lost with a dropped message and never
-  repeated when the same counters are sent again; a counter may not decrease;
-- ``rtt_ms``: the round trip the client measured with its previous ping [ms], in
-  [0, 60000]; shown to the experimenter as the session's latency;
-- ``page``: what the participant can use: ``view`` the 3-D view shows the session's
-  scene, ``input`` the controller in use (``gamepad``: a pad is seen; ``keyboard``:
-  keys were used; ``none``: neither, e.g. a pad lost or not yet pressed), and
-  ``render_fps`` the view's frame rate [frames/s] or null. Sent when it changes
-  and about once a second; a trial's clock waits for (and, by the protocol, pauses
-  without) a page that shows the view and has input.
-
-The client sends an input message 60 times a second on the page's own timer (never on
-animation frames, which a slow renderer delays): input older than 250 ms counts as a
-centred stick.
-
-Server -> client: ``{"type": "pong", "t": <the ping's t>}``; ``{"type": "error",
-"code": ..., "message": ...}`` for a refused message (see :class:`InputError`;
-codes: ``too_large``, ``bad_encoding``, ``bad_json``, ``not_object``,
-``bad_type``, ``missing_field``, ``unknown_field``, ``bad_field``,
-``bad_counter``, ``rate_limited``); and the runtime's status messages.
+Client to server: ``input`` (``seq``, ``t``, ``axes`` and ``buttons`` as press counters, so
+a press is never lost or repeated), ``ping``, ``visibility`` and ``page`` (what the
+participant can use; a trial's clock waits for it). Server to client: ``pong``, ``error``
+with a code for a refused message, and the runtime's status messages.
+The frames, their fields and the error codes: docs/design.md, "app/live/input.py".
 """
 
 from __future__ import annotations

@@ -1,20 +1,11 @@
 """One live participant: a world, its controller and detectors, a viser server, a loop.
 
-The loop runs in its own thread at the world's control rate (60 Hz), its phase moved
-to just after the participant's input arrives (:mod:`app.live.phase`). Each tick it
-drains the queued commands (start, pause, resume, abort), reads the latest input
-(zero-order hold; input older than ``stale_after_s`` or a hidden page counts as a
-centred stick), applies the button presses, runs the controller, steps the world,
-checks the subtasks, sends one sample to the sink and pushes the body poses to
-this session's viser server. It is the only code that touches the world: network
-handlers store input through an :class:`~app.live.channel.InputChannel` and
-commands return a :class:`concurrent.futures.Future` that the loop resolves.
-
-Between trials and while paused the world is not stepped: the arm holds still and
-the scene is frozen. Callbacks (``on_event``, ``on_trial_end``) run on the loop
-thread and must return quickly. Nothing the participant receives names the
-condition: the status carries no condition id and the mode only as a neutral
-label; the viser page has no GUI and node names from the model's bodies.
+The loop runs in its own thread at the world's 60 Hz, just after the participant's input
+arrives (:mod:`app.live.phase`); each tick it applies the commands and the input, steps
+the world, checks the subtasks, sends one sample to the sink and the poses to the
+session's viser server. It is the only code that touches the world, and nothing the
+participant receives names the condition. A tick step by step: docs/design.md,
+"app/live/runtime.py".
 """
 
 from __future__ import annotations

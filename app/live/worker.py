@@ -1,36 +1,12 @@
 """A live session in a worker process of its own, with the interface of :class:`SessionRuntime`.
 
-One server process cannot run many sessions at 60 Hz: each tick holds the
-interpreter lock for a few milliseconds of Python (controller, physics glue,
-detectors, the viser frame), so eight sessions need more than the one core a
-process can use. :class:`WorkerSessionRuntime` runs the whole session (world,
-loop, viser server) in a child process started with ``spawn`` and talks to it
-over one duplex pipe:
-
-- to the worker: the participant's input (the :class:`InputChannel` parses and
-  validates each frame here, in the server; only its accepted writes to the input
-  state cross, each as its typed update), the trial commands and the requests for
-  loop statistics;
-- from the worker, in order, every ``BATCH_PERIOD_S`` or at once after an event:
-  the samples, events and trial ends the loop reported, and its status.
-
-Every message is a pydantic model of :mod:`app.live.pipe`.
-
-Order matters: a trial's samples reach the sink before its end reaches
-``on_trial_end``, so the end is stored after the samples, as in one process. The
-clocks agree (``time.monotonic`` is one clock for every process on a machine), so
-the input-to-flush latency includes the pipe. The viser server listens on a
-loopback port of the worker, which the relay reaches as before.
-
-A worker that dies (killed, out of memory) closes the runtime: commands fail
-with :class:`SessionClosedError`, :attr:`alive` turns False and the registry
-builds a new one on the next connection; a trial that was running is reported
-to ``on_trial_end`` as ``aborted`` with what the server had heard of it. A worker
-that hangs (sends nothing for ``HANG_TIMEOUT_S``) is killed and handled the same
-way. Nothing the server does waits on the pipe: a message goes out at once when the
-socket has room, else into a bounded queue that a writer thread sends, so a worker
-that stops reading cannot stall the server's event loop (input beyond the queue is
-dropped; a request fails).
+One server process cannot run many sessions at 60 Hz (each tick holds the interpreter lock
+for milliseconds), so :class:`WorkerSessionRuntime` runs the whole session (world, loop,
+viser server) in a child process started with ``spawn`` and talks to it over one duplex
+pipe (:mod:`app.live.pipe`): accepted input and commands in; samples, events, trial ends
+and status out, in order. A worker that dies or hangs is closed and replaced at the next
+connection, and nothing the server does waits on the pipe.
+More: docs/design.md, "app/live/worker.py".
 """
 
 from __future__ import annotations

@@ -1,16 +1,10 @@
 """What a participant's page sends, and when: shared by the scripted participant, the
 load test's pages and the tests.
 
-- :func:`input_frame`: one ``input`` message of the session WebSocket, as the page's
-  gamepad loop writes it (axes in [-1, 1], button press counters since the page loaded).
-- :func:`page_frame`: the ``page`` message a page sends of itself: its view shows the
-  scene, its controller works (a trial's clock waits for this);
-- :class:`FrameClock`: sends on absolute deadlines at the display's rate, as
-  ``requestAnimationFrame`` does. Waiting one period after each send would make the
-  rate 1 / (period + send time), a client slower than the loop, which the loop's
-  phase lock rightly does not follow. A client that falls more than a period behind
-  (a busy machine) skips the backlog instead of bursting.
-- :func:`ws_base`: the WebSocket origin of an http(s) base URL.
+:func:`input_frame` and :func:`page_frame` write the session WebSocket's ``input`` and
+``page`` messages as the page does; :class:`FrameClock` sends on absolute deadlines at the
+display's rate; :func:`ws_base` gives the WebSocket origin of an http(s) base URL.
+More: docs/design.md, "app/pilot/page_input.py".
 """
 
 from __future__ import annotations

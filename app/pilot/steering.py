@@ -1,24 +1,10 @@
 """How a scripted participant moves the stick: from what a browser shows, nothing more.
 
-A :class:`Steering` is asked each input frame (60 Hz) for a :class:`Command` (the axes
-and any button presses), given the trial time, the last status message (time left,
-subtasks, the mode label under mode switching) and the poses of the 3-D view
-(:class:`~app.sim.viewer.wire.PoseTable`: what the page draws). It never sees the
-condition or the map.
-
-:class:`ViaPointSteering` follows via-points of a demonstration, as hand positions
-(``/world/hand`` in the view):
-- under mode switching (the status names the mode: ``translate XY``, ``rotate
-  roll/pitch`` ...) it picks the mode that covers most of what is left to the next
-  via-point, position and orientation of the hand (weighed by the time each takes at
-  full deflection: 0.15 m/s, 0.8 rad/s), presses the mode button until the page shows
-  it, and pushes the two axes toward it (rotations about the hand's own axes, as the
-  modes turn it);
-- under a map it does not know what the stick does, so it learns it as a person
-  would: a local linear model hand velocity = J(stick) fitted online (recursive least
-  squares with forgetting, from the view's poses) and the stick that J says moves the
-  hand toward the via-point, with a little dither so J stays observable.
-It presses the gripper where the demonstration closed or opened it.
+A :class:`Steering` gives each input frame (60 Hz) a :class:`Command` from the trial time,
+the last status message and the poses of the 3-D view; it never sees the condition or the
+map. :class:`ViaPointSteering` follows a demonstration's via-points: under mode switching
+it picks the mode that covers most of the way, and under a map it learns online what the
+stick does, as a person would. More: docs/design.md, "app/pilot/steering.py".
 """
 
 from __future__ import annotations

@@ -1,26 +1,10 @@
 """Failed logins slow down the next ones, without letting anyone lock the experimenter out.
 
-Two counts of recent failures, kept in memory (a restart forgets them; an attacker cannot
-restart the server):
-
-- **per client address** (an IPv6 address counts by its /64, which one machine can
-  rotate through): after :attr:`ThrottleRules.free_failures` failures the address must
-  wait before its next attempt, 1 s, then 2, 4, ... up to 15 minutes; an attempt
-  too early is refused with 429 and ``Retry-After``, unchecked. This binds one
-  attacker, not the experimenter at another address.
-- **per user name** (from any address): after as many failures, each attempt on that
-  name is *held* before its password is checked, 0.25 s doubling up to 3 s, and never
-  refused: a flood of wrong passwords for ``admin`` from many addresses makes the real
-  ``admin`` wait at most 3 s, not 15 minutes.
-
-An attempt counts as failed from the moment it is admitted until it succeeds, so a burst
-of concurrent attempts from one address is throttled before any of them is checked. A
-success clears both counts. Counts are forgotten :attr:`ThrottleRules.forget_after_s`
-after their last failure; at most :attr:`ThrottleRules.max_tracked` of each are kept
-(the stalest go first), so rotating names cannot fill the memory.
-
-Behind a reverse proxy every client has the proxy's address unless the proxy is named
-in ``TELEOP_STUDY_TRUSTED_PROXIES`` (see :mod:`app.cli.serve`).
+Two counts of recent failures, in memory: per client address (waits of 1 s doubling up to
+15 minutes, refused with 429 meanwhile) and per user name (each attempt held 0.25 s
+doubling up to 3 s, never refused), so a flood of wrong passwords binds the attacker, not
+the experimenter at another address. The rules in full: docs/design.md section 4.1 and
+"app/services/login_throttle.py".
 """
 
 from __future__ import annotations

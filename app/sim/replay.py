@@ -1,19 +1,10 @@
 """A stored trial as poses of the task scene: what a replay shows at each sample.
 
-A trial's samples (``app/sample.py`` ``Sample``, stored rows, 60 Hz) hold the 7 joint
-positions, the end effector's and the cup's poses and the gripper command (``flags``
-bit1), not the whole MuJoCo state. :class:`ReplayTrack` keeps those arrays, and
-:class:`ReplayPoses` turns sample ``i`` into a ``qpos`` of the task's model and runs
-forward kinematics only (``mj_kinematics``: no physics is stepped), so that
-``data.xpos`` and ``data.xquat`` are what a viewer shows (it satisfies the viewer's
-``PoseSource``). What is not stored is estimated, and only for the picture:
-
-- the fingers (not stored): each moves at :data:`FINGER_SPEED` toward open (0.04 m)
-  or, with the gripper commanded closed, toward the cup's wall when the cup is
-  between them (the end effector within :data:`HOLD_DISTANCE` of the cup's axis) or
-  shut otherwise;
-- the contents (not stored): they ride in the cup in their start arrangement until the
-  trial's pour time, and lie on the container's floor after it.
+:class:`ReplayTrack` keeps a trial's stored samples as arrays, and :class:`ReplayPoses`
+writes sample ``i`` into the task model's ``qpos`` and runs forward kinematics only (no
+physics), so a viewer shows the stored joints and cup pose exactly. The fingers and the
+contents are not stored; they are estimated, for the picture only.
+How: docs/design.md section 3.3 and "app/sim/replay.py".
 """
 
 from __future__ import annotations

@@ -1,17 +1,11 @@
 """Simulated teleoperation (paper Fig. 5).
 
-A simulated user reaches the end x* of a demonstration from its start, through
-via-points of it, choosing at every step the best of n sampled actions,
-``a_t = argmin_a ||x_goal - x_t - nu f(x_t, a)||^2`` (the map's training units of x),
-with the actions (stick units, then calibrated) drawn by one of two ``sampling`` rules:
-
-- ``gaussian`` (the paper's): N(0, I) times the norm, drawn afresh at every step;
-- ``disc``: uniform in the disc of the norm, drawn once per trajectory (this project's
-  first reading).
-
-The same is run with the linearisation f(x, 0) + J_a f(x, 0) a in place of f. Besides
-the sweep over norms, :func:`simteleop` gives each of the two at its best norm (the
-lowest mean final distance), as the paper's Fig. 5(a) shows each model.
+A simulated user reaches the end of a demonstration through its via-points, choosing at
+every step the best of n sampled actions, ``a_t = argmin_a ||x_goal - x_t - nu f(x_t, a)||^2``,
+the actions drawn by ``sampling`` (``gaussian``, the paper's, or ``disc``). The same runs
+with the map's linearisation at a = 0, and :func:`simteleop` gives each of the two at its
+best norm, as the paper's Fig. 5(a). More: docs/design.md section 1.2 and
+"models/evaluation/simteleop.py".
 """
 
 from __future__ import annotations

@@ -1,16 +1,8 @@
-"""Small endpoints the experimenter's dashboard needs beside the resource APIs.
-
-- ``POST /api/admin/qr``: a QR code of a text (a participant's link) as SVG, made here
-  with ``segno`` so the dashboard loads no script from elsewhere;
-- ``POST /api/admin/participants/{id}/start-trial``: start the participant's current
-  trial from the dashboard (the experimenter's "Start" when the participant cannot);
-- ``GET /api/admin/dashboard/live``: the live sessions of ``GET /api/admin/live`` with
-  what the live table shows besides: the condition's label, the trial's number and
-  kind, and the resets so far in the running trial;
-- ``GET /api/admin/dashboard/data``: which data tools this server has (exports,
-  reports), for the Data page;
-- ``GET /api/admin/dashboard/links``: where participant links point, and the warnings
-  of :mod:`app.api.link_address` (a loopback address, plain http elsewhere).
+"""Small endpoints the experimenter's dashboard needs beside the resource APIs: a QR code of
+a participant's link as SVG (made here with ``segno``, so the dashboard loads no script
+from elsewhere), starting a participant's trial from the dashboard, the live table's rows,
+the Data page's tools, and where participant links point with their warnings.
+The routes one by one: docs/design.md, "app/api/routes/dashboard.py".
 """
 
 from __future__ import annotations

@@ -1,21 +1,12 @@
 """The HTML pages and their static files (``frontend/``): the participant's page and the
 experimenter's dashboard.
 
-- ``/p/{token}``: the participant's page (one page; its script asks the API where the
-  participant is, so a reload or a new tab picks up there);
-- ``/admin/login`` and the dashboard pages under ``/admin/...``; a dashboard page
-  asked for without a valid login is answered with a redirect to the login, which
-  comes back to the page afterwards (``?next=``). Dashboard pages are Jinja2
-  templates that extend ``frontend/admin/_base.html`` (the head, header and
-  navigation, written once);
-- ``/static/...``: the CSS and JavaScript modules (no build step, nothing from
-  elsewhere: the pages work offline).
-
-Pages carry a Content-Security-Policy that allows this origin only, so no page can
-load a script, style, font or frame from another site; the one exception is the 3-D
-view's frame, which a page on a loopback name loads from the other one (127.0.0.1 and
-localhost: the same server under another site, so that the browser renders the view in a
-process of its own, see ``frontend/static/js/live-view.js``).
+``/p/{token}`` is the participant's one page; the dashboard's pages under ``/admin/...``
+are Jinja2 templates (asked for without a login, they redirect to the login and back);
+``/static/...`` holds the CSS and JavaScript modules: no build step, nothing from
+elsewhere, so the pages work offline. Their Content-Security-Policy allows this origin
+only, but for the 3-D view's frame from the server's other name (it renders in a process
+of its own). More: docs/design.md, "app/api/routes/pages.py".
 """
 
 from __future__ import annotations

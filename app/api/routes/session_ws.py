@@ -1,22 +1,11 @@
 """The participant's WebSocket: stick input in, status out (docs/design.md section 3).
 
-Frames from the browser go to the session's input channel, which validates
-them (a bad frame gets an ``error`` reply and never moves the robot); the
-server sends ``status`` about ten times a second: time left, subtasks done, the
-mode under mode switching, the measured latency. When the socket closes the
-robot stops (the channel releases the stick).
-
-One link open in two tabs: the newest connection controls the robot
-(:mod:`app.live.control`); the other gets ``{"type": "control", "active": false,
-"message": ...}`` and its input is ignored until the newer one closes (then
-``"active": true``). The other tab's socket stays open, so a page that reconnects on
-its own does not take control back and forth; past a few sockets per link
-(``TELEOP_STUDY_MAX_SOCKETS_PER_LINK``) a new one is closed with 4429.
-
-When the live session ends under an open socket (abandoned, closed by the experimenter,
-its worker died), the server closes it: 4409 "this session is over" once the participant
-has finished or withdrawn (the page stays on its last screen), else 1012 (the page
-reconnects to a new session).
+Frames go to the session's input channel, which validates them (a bad frame gets an
+``error`` reply and never moves the robot); ``status`` goes out about ten times a second.
+Of one link open in two tabs the newest connection controls the robot. When the live
+session ends under an open socket the server closes it: 4409 once the participant has
+finished or withdrawn, else 1012 (reconnect). More: docs/design.md,
+"app/api/routes/session_ws.py".
 """
 
 from __future__ import annotations

@@ -1,20 +1,10 @@
 """The live 3-D view of a session through the app's one public port.
 
-Each live session runs its own viser server on a loopback port (viser is not
-ASGI). This router serves viser's client build (``viser/client/build/index.html``,
-self-contained: it works offline) at ``/viser/{session}/`` and relays the page's
-WebSocket to the session's server. The client connects to its page URL with the
-scheme swapped, the query dropped and the trailing slash removed, so the page
-``/viser/{session}/`` opens ``ws(s)://<host>/viser/{session}``; both that path and
-the one with the slash are relayed, frames unchanged in both directions (binary
-msgpack from viser, whatever the client sends), with the ``viser-v<version>``
-subprotocol the client asked for. ``session`` is an opaque key: ``get_port``
-decides whether it names a live session (None: 404); the loopback port never
-reaches the client.
-
-The relay adds one hop inside this process; serve it with WebSocket compression
-off (uvicorn ``ws_per_message_deflate=False``): viser's frames are already zstd
-compressed, and deflating them again costs CPU on every frame.
+Each live session runs its own viser server on a loopback port (viser is not ASGI). This
+router serves viser's client build at ``/viser/{session}/`` and relays the page's
+WebSocket to that server, frames unchanged; the loopback port never reaches the client.
+Serve it without WebSocket compression: viser's frames are zstd compressed already.
+More: docs/design.md, "app/api/routes/viser_relay.py".
 """
 
 from __future__ import annotations

@@ -1,17 +1,11 @@
 """The time series of every trial: one row per control step (60 Hz), real columns.
 
-Why one row per sample rather than columnar chunks: a study is small for a
-database (15 participants x 16 trials x ~10k samples = a few million rows),
-chunked ``INSERT``s of plain rows are fast on both backends (executemany on
-SQLite, multi-row VALUES on psycopg), the export streams rows in order straight
-from the primary key, and every column can be queried in SQL without decoding
-blobs. The key is (trial_id, seq): ``seq`` numbers the samples of a trial
-0, 1, 2... which makes a retried chunk idempotent (``ON CONFLICT DO NOTHING``).
-
-Units: t [s] since the trial started; stick in [-1, 1]; joint positions q [rad];
-commanded joint velocities qd_cmd [rad/s]; positions [m] and unit quaternions
-(w, x, y, z) in the world frame; buttons and flags are bit masks. The columns are those of
-:class:`app.sample.Sample` (checked below); the migrations are their history.
+Plain rows rather than columnar chunks: a study is small for a database, chunked inserts
+are fast on both backends, the export streams rows in key order, and SQL can query every
+column. The key (trial_id, seq) makes a retried chunk idempotent. Units: t [s], stick in
+[-1, 1], q [rad], qd_cmd [rad/s], positions [m], quaternions (w, x, y, z); buttons and
+flags are bit masks. The columns are those of :class:`app.sample.Sample` (checked below).
+Why rows, and the units in full: docs/design.md, "app/db/models/samples.py".
 """
 
 from __future__ import annotations

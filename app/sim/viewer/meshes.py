@@ -1,19 +1,10 @@
 """MuJoCo geometry as triangle meshes, merged per body and colour: pure NumPy, no server.
 
-Every visual geom of a body becomes vertices in the BODY frame, so one pose per
-body (``data.xpos``, ``data.xquat``) places all of them. Geoms of one body with
-the same colour are merged into one :class:`MeshPart`, so the viewer sends a few
-meshes per body instead of one per geom.
-
-Which geoms are visual: those in :data:`VISUAL_GROUPS` (0, 1, 2). The Menagerie
-Panda puts its visual meshes in group 2 (no contacts) and duplicates them with
-collision meshes in group 3; the cup-task scene's own geoms are in group 0 and
-serve both roles. Sites and group 3-5 geoms are left out, as are fully
-transparent ones. Supported types: mesh, box, sphere, ellipsoid, capsule,
-cylinder and plane (an infinite plane becomes a finite slab); other types
-(height fields, SDFs) are skipped.
-
-Units: metres; colours are RGBA in [0, 1].
+Every visual geom of a body becomes vertices in the body's frame, so one pose per body
+places them all, and the geoms of one body and colour are merged into one
+:class:`MeshPart`: the viewer sends a few meshes per body instead of one per geom.
+Units: metres; colours are RGBA in [0, 1]. Which geoms are visual and which types are
+supported: docs/design.md, "app/sim/viewer/meshes.py".
 """
 
 from __future__ import annotations

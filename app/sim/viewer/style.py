@@ -1,18 +1,11 @@
 """How the 3-D view is lit and shaded: what each frame of a browser's renderer costs.
 
-viser's client (1.1) renders, unless the server says otherwise, with an image-based
-environment map ("city", a PBR reflection of every fragment), two directional lights
-of which one casts cascaded shadows (3 cascades of 1024x1024 shadow maps: every mesh
-that casts a shadow is drawn three more times per frame, and every fragment of a mesh
-that receives one takes percentage-closer samples from each cascade), and
-``MeshStandardMaterial`` for every mesh. On a GPU that is cheap; in a browser with
-software WebGL (SwiftShader, what a lab laptop without GPU acceleration or a headless
-chromium gets) a frame of the task scene took seconds (docs/performance.md, "bench client").
-
-:class:`ViewStyle` says what the server asks for; :data:`PARTICIPANT` is the style a
-participant's view uses (measured side by side with ``python -m bench.view_render``,
-figures there and in docs/performance.md). The world and its meshes know nothing of it: the viewer
-applies it when it adds the scene (:class:`app.sim.viewer.stream.SceneStream`).
+viser's defaults (an environment map, cascaded shadows, standard materials) are cheap on
+a GPU, but in software WebGL a frame of the task scene took seconds. :class:`ViewStyle`
+says what the server asks for, and :data:`PARTICIPANT` is the style of a participant's
+view; the viewer applies it when it adds the scene (:class:`app.sim.viewer.stream.SceneStream`).
+More: docs/design.md section 3.1 and "app/sim/viewer/style.py"; the figures are in
+docs/performance.md, "bench client".
 """
 
 from __future__ import annotations
