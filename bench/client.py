@@ -1,33 +1,11 @@
 """The participant's page in a real browser: start to first frame, stale input, render and send rates.
 
-``teleop-study bench client`` drives Debian's chromium (headless, software WebGL,
-through Playwright) through a participant's page against a server it starts on
-loopback (a temporary SQLite database; the tree's short protocol with two trials in
-the first condition: ``first_trial_s``, then ``seconds``), with the 3-D view
-rendering and a virtual gamepad whose stick keeps moving (:mod:`bench.client_page`).
-Per run, a fresh participant and browser context, with or without CPU throttling
-(the DevTools protocol's ``Emulation.setCPUThrottlingRate``, sent to the page's
-renderer and to each frame of it that another process renders, such as a 3-D view
-on another site: throttling acts on one process):
-
-- start to first frame [s], trials 1 and 2: from the click on ``#start-trial`` to
-  the end of the first animation frame, in any frame of the page (same-site or
-  not), with at least 80% of the draw calls of the steady, fully loaded view (the
-  median over the last 5 s of trial 2, or its last 5 frames, calibrated per run);
-- stale input [%], trial 2: the share of the trial's stored samples whose flags
-  carry the stale-input bit (``app.live.sinks.FLAG_STALE_INPUT``), read from the
-  tree's own CSV export (``teleop-study export``) after the run; also over the
-  samples after the trial's first scene frame;
-- the view's render rate [frames/s] (frames with draw calls, after the first scene
-  frame) and the page's input send rate [messages/s] (``input`` messages on its
-  WebSockets, over the whole trial), in trial 2.
-
-``at`` measures a commit instead of this checkout and ``reference`` a second one
-side by side (there is no default reference: today's behaviour, before the page and
-clock changes of issue 14, is ``--reference 8b66873``); each runs from a temporary ``git worktree`` (its own ``app``,
-``frontend`` and protocol; ``PYTHONPATH`` and the working directory point into the
-worktree, checked with ``import app``), removed afterwards. Runs alternate between
-the trees, so that both see the same machine.
+``teleop-study bench client`` drives Debian's chromium (headless, software WebGL, through
+Playwright) through a participant's page against a server it starts on loopback, the 3-D
+view rendering and a virtual gamepad's stick moving (:mod:`bench.client_page`), with and
+without CPU throttling. ``at`` measures a commit instead of this checkout and
+``reference`` a second one side by side, each from a temporary ``git worktree``.
+What each figure measures: docs/performance.md, "bench/client.py".
 """
 
 from __future__ import annotations

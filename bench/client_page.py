@@ -1,28 +1,11 @@
 """One participant's page in chromium, measured from inside: the browser side of ``bench client``.
 
-An init script (:data:`PAGE_PROBE`, run by Playwright in every frame of the page, the
-3-D view's iframe included, also when that iframe is on another site and rendered by a
-process of its own) counts WebGL draw calls and buckets them per animation frame (it
-wraps ``requestAnimationFrame``): every rendered frame is recorded as (start, end [ms
-since the epoch, ``Date.now()``], draw calls). Each window sends its frames to the bench
-about four times a second, and when it goes away, through a binding that Playwright
-exposes in every frame (:class:`FrameLog`): a cross-site frame cannot reach the top
-window's data, and an iframe that the page throws away takes its own with it. The same
-script records, in the top window, the time of each click on ``#start-trial``, and
-replaces ``navigator.getGamepads`` with a virtual pad whose stick goes round a slow
-circle, computed from ``performance.now()`` when the page reads it (no page timer moves
-it); like a real browser, it reports the pad only after a button press on the page, and
-then for the page's life. The bench presses it at the controller check and again before
-a Start when the page does not see it.
-
-CPU throttling (the DevTools protocol's ``Emulation.setCPUThrottlingRate``) acts on one
-renderer process: the page's, and each out-of-process frame's on its own, as soon as the
-frame has navigated (a 3-D view on another site would otherwise render at full speed).
-
-Nothing here knows how the page builds its view or sends its input: a frame "shows
-the scene" when it has at least :data:`SCENE_SHARE` of the draw calls of the steady,
-fully loaded view (calibrated per run), and the input send rate counts the
-``{"type": "input"}`` messages on the page's WebSockets.
+An init script (:data:`PAGE_PROBE`) in every frame of the page, the 3-D view's included,
+counts WebGL draw calls per animation frame and sends its frames to the bench through a
+Playwright binding (:class:`FrameLog`); it also records the clicks on ``#start-trial`` and
+puts a virtual gamepad in place of the real one. Nothing here knows how the page builds
+its view: a frame shows the scene when it has :data:`SCENE_SHARE` of the steady view's
+draw calls. More: docs/performance.md, "bench/client_page.py".
 """
 
 from __future__ import annotations

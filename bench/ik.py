@@ -3,17 +3,10 @@
 (``mink.solve_ik``: a frame task and a posture task as one QP with joint position and
 velocity limits, solved by daqp), on the same states and the same commanded twists.
 
-For each of ``states`` arm configurations (random within the joint limits, seeded) and a
-twist of the mode-switching speeds, both compute joint velocities [rad/s]; reported:
-
-- per step [us]: the median over rounds of the mean time of one step, and the ratio;
-- the achieved twist's error against the commanded one, ``|J qdot - twist|`` (median over
-  the states; linear [m/s] and angular [rad/s] together), for both;
-- the largest joint velocity of each, against the velocity limit given to mink.
-
-BLAS runs single-threaded, as in the control loop's thread (``app.live.threads``).
-
-``python -m bench.ik [--states 200] [--json OUT]``.
+For random arm states and a twist at the mode-switching speeds, it reports each one's time
+per step, the error of the twist it achieves and its largest joint velocity, with BLAS
+single-threaded as in the control loop. ``python -m bench.ik [--states 200] [--json OUT]``.
+What each figure is: docs/performance.md, "bench/ik.py".
 """
 
 from __future__ import annotations

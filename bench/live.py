@@ -1,16 +1,10 @@
 """Live load: N participant sessions at once against a real server, measured as a lab sees it.
 
-Without ``url`` it starts ``teleop-study serve`` on loopback (a temporary SQLite
-database, a protocol whose trials outlast the run) and enrols N participants
-through the admin API. Each simulated page (:mod:`bench.live_client`) consents,
-starts its first trial, sends stick input at 60 Hz and watches its viser view
-through the relay. Measured over ``seconds`` after a warm-up:
-- per session, from the server (``GET /api/admin/live``, ``stats``): the control
-  loop's achieved rate and the share of missed deadlines (late ticks plus skipped
-  ones), and the input-to-flush latency p50/p99 (message arrival to the flush of
-  the viser frame that used it, :mod:`app.live.latency`);
-- per viser client: frames with pose updates per second (counted client-side);
-- the server process: CPU [% of one core] and RSS, every second (``/proc``).
+Without ``url`` it starts ``teleop-study serve`` on loopback and enrols N participants;
+each simulated page (:mod:`bench.live_client`) runs a trial with 60 Hz stick input and
+watches its viser view. Measured after a warm-up: each session's loop rate, missed
+deadlines and input-to-flush latency (from the server), frames per second per viser
+client, and the server's CPU and memory. More: docs/performance.md, "bench/live.py".
 """
 
 from __future__ import annotations

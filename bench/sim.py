@@ -1,17 +1,9 @@
 """The live loop's budget: physics, one control step, one viser frame, delivery to a client.
 
-Measures, against the targets of the 60 Hz loop (docs/design.md section 3):
-- physics of the full cup scene, contents in the cup, as a real-time factor
-  (control period / wall time of one control step; target >= 15x), and the same
-  scene without contents as a reference;
-- one control step (controller + subtask detectors, physics excluded), for
-  mode switching and a deployed map of each study variant (target p99 <= 1 ms);
-- one viser frame, :meth:`SceneStream.push`, with a client connected
-  (target p99 <= 2 ms): wall time, and the thread's CPU time as a reference (the
-  wall time includes waiting for the GIL while viser's own thread encodes frames,
-  and for a core on a loaded machine);
-- frames with pose updates that a websocket client receives per second while
-  the loop pushes at 60 Hz (target >= 55).
+Measures, against the targets of the 60 Hz loop (docs/design.md section 3): physics as a
+real-time factor (target >= 15x), one control step per controller (p99 <= 1 ms), one
+viser frame (p99 <= 2 ms) and the frames a websocket client receives per second (>= 55).
+What each includes: docs/performance.md, "bench/sim.py".
 """
 
 from __future__ import annotations

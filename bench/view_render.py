@@ -1,25 +1,11 @@
 """The 3-D view's render rate in chromium, per view setting, side by side.
 
 ``python -m bench.view_render [--seconds 20] [--repeats 3] [--variants a,b] [--json OUT]``
-opens the task scene's viser view (the world's meshes through
-:class:`app.sim.viewer.stream.SceneStream`, the arm moving on a slow joint sine, poses
-pushed at the world's 60 Hz) straight from its viser server in Debian's chromium
-(headless, software WebGL: SwiftShader), at the size a participant's view has on a
-1280x900 screen, and counts the frames the view renders: animation frames with WebGL
-draw calls (:data:`PROBE`, an init script in the page). Each variant changes one thing
-of the view: its :class:`~app.sim.viewer.style.ViewStyle` (shadows, environment map,
-lights, material, simplified meshes; :data:`CHANGES`), viser's pixel ratio (its ``fixedDpr`` URL
-parameter) or the WebGL context's antialiasing. Variants run in turn, ``repeats``
-times, one browser at a time; the figures are medians over the runs:
-
-- ``fps``: rendered frames per second over ``seconds`` once the scene is shown;
-- ``draws``: WebGL draw calls per frame (the scene's meshes, times the shadow passes);
-- ``js_ms``: a frame's JavaScript (first to last draw call of the frame); the rest of a
-  frame's time is the GPU process rasterising it (SwiftShader, on the same CPUs);
-- ``first_s``: navigation to the first frame that shows the scene.
-
-Also ``--throttle 4`` (CPU throttling of the view's renderer) and ``--screenshot DIR``
-(one picture per variant, to judge what a participant still sees).
+opens the task scene's viser view in Debian's chromium (headless, software WebGL) and
+counts the frames it renders; each variant changes one thing of the view (its
+:class:`~app.sim.viewer.style.ViewStyle`, viser's pixel ratio, antialiasing). The figures,
+medians over the runs: ``fps``, ``draws``, ``js_ms``, ``first_s``.
+What each is, and the options: docs/performance.md, "bench/view_render.py".
 """
 
 from __future__ import annotations

@@ -1,11 +1,9 @@
 """The AE and AE (Loss) training step with a hand-written backward, in reused buffers.
 
-For these MLPs autograd records about a hundred small operations per step, and
-every step writes its activations into freshly allocated memory; at a batch of
-256 that costs about a fifth of the step. Their loss is two plain tanh MLPs (the
-encoder g and the decoder f), whose backward is short to write out, so this
-module computes the same loss and gradients as :func:`models.training.loss_terms`
-(the tests compare the two) into buffers kept from step to step, with no graph.
+Autograd records about a hundred small operations per step for these two tanh MLPs (what
+that cost: docs/performance.md, "models/autoencoder_step.py"), so this module computes the
+same loss and gradients as :func:`models.training.loss_terms` (the tests compare the two)
+into buffers kept from step to step, with no graph.
 
 Shapes carry the member axis M first. The decoder's rows are laid out copy by
 copy: B rows of (x, a), then for AE (Loss) B rows of (x, -a) and B rows of

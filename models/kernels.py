@@ -1,16 +1,11 @@
 """Compiled forward passes of the deployed maps for one (x, a), the live loop's call.
 
-A NumPy call on arrays this small costs about a microsecond of dispatch, and a
-deployed map makes 20 to 30 of them, so one tuple took 21 us (NOAH) and 33 us
-(SCL). These numba kernels do the same arithmetic in one compiled call. Each
-mirrors its variant's NumPy deployment form line for line (the tests compare
-the two on random states and sticks); batches keep the NumPy path.
-
-Weights are as deployed (``DeployedMap``): W (out, in), Fortran order, so the
-inner loop over outputs reads a contiguous column; b (1, out). ``fastmath`` lets
-the compiler reorder sums (vector instructions): results agree with NumPy's to
-float32 rounding, not bit for bit. Compiled code is cached beside this file
-(``cache=True``), so a new process only loads it.
+On arrays this small NumPy's per-call dispatch dominates, so these numba kernels do a
+deployed map's arithmetic in one compiled call, each mirroring its variant's NumPy
+deployment form line for line (the tests compare the two); batches keep the NumPy path.
+Weights are as deployed (``DeployedMap``); with ``fastmath`` results agree with NumPy's to
+float32 rounding, and compiled code is cached beside this file.
+The figures and the weights' layout: docs/performance.md, "models/kernels.py".
 """
 
 from __future__ import annotations

@@ -1,18 +1,10 @@
 """Keep freed memory in the process heap while training, so a step does not page-fault.
 
-glibc serves allocations above its mmap threshold (128 KiB at first) with fresh
-pages from the kernel and returns them when freed. A training step allocates
-and frees activations of about 0.8 MB (768 rows x 256 float32), so every step
-paid for several hundred page faults: the first write to each new page. With a
-higher threshold, and no trimming of the heap's top, freed blocks are reused.
-Measured on the study-sized ``ae_loss`` map: 136k page faults fell to 62k in
-8 epochs, and an epoch took 10 to 28% less time (three alternating runs).
-
-The setting is process-wide and only on glibc, so it holds only inside
-:func:`freed_memory_retained`: on leaving, glibc's thresholds go back to their
-starting values and the freed memory kept meanwhile goes back to the kernel. A
-process that trains and then goes on (a notebook, the test suite) does not keep
-the training's peak resident.
+glibc serves allocations above its mmap threshold with fresh pages and returns them when
+freed, so every training step paid page faults for its activations; a higher threshold
+and no trimming let freed blocks be reused. The setting is process-wide (glibc only) and
+holds only inside :func:`freed_memory_retained`: on leaving, the thresholds and the kept
+memory go back. The measurement: docs/performance.md, "models/memory.py".
 """
 
 from __future__ import annotations

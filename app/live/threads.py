@@ -1,24 +1,10 @@
 """The control loop's thread: single-threaded BLAS, and a real-time priority where allowed.
 
-NumPy's OpenBLAS starts worker threads for linear algebra and lets them spin
-after each call. The loop's small solves (a 6 x 6 damped least squares, a map's
-matrix products) gain nothing from them, and on a machine with two cores the
-spinning workers starved the loop, the viser server and the relay: ticks of 80 to
-160 ms (p99 82 ms), against a p99 of 3.7 ms with one BLAS thread (measured here,
-mode switching, 5 s). OpenBLAS 0.3.27+ has a per-thread setting, so the loop
-limits only its own thread and the rest of the process keeps its BLAS threads.
-(Setting ``OPENBLAS_NUM_THREADS=1`` before NumPy loads does the same for the whole
-process.)
-
-With eight sessions on two cores, a loop that wakes up often finds both cores busy
-(other sessions, viser threads, the server) and waits its turn: 13% missed
-deadlines and a tick p99 of 30 ms (measured here). :func:`realtime_here` puts the
-loop thread in the SCHED_FIFO class, ahead of every ordinary thread: 5.4% missed
-(the machine's own floor: 4.7 to 5.2% of an idle thread's wake-ups came more than
-8 ms late in the same runs) and a tick p99 of 5.7 ms. A loop sleeps after every
-tick and gives up ticks when it falls behind, so it cannot hold a core, and
-Linux's real-time throttling keeps 5% for the rest anyway. Without the right
-(CAP_SYS_NICE or an RLIMIT_RTPRIO) the thread stays an ordinary one.
+OpenBLAS's spinning worker threads starved the loop on two cores, so the loop limits only
+its own thread to one BLAS thread, and :func:`realtime_here` puts the loop thread in the
+SCHED_FIFO class, ahead of every ordinary thread, where the process may (CAP_SYS_NICE or
+an RLIMIT_RTPRIO). A loop sleeps after every tick, so it cannot hold a core.
+The measurements behind both: docs/performance.md, "app/live/threads.py".
 """
 
 from __future__ import annotations

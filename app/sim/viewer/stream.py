@@ -1,23 +1,11 @@
 """Body poses of a MuJoCo world streamed to a viser server.
 
-:class:`SceneStream` adds the merged body meshes once, as one frame node per body
-(``/world/<body name>``) holding one mesh per colour, lit, shaded and simplified as its
-:class:`~app.sim.viewer.style.ViewStyle` says (a participant's view: no shadows, no
-environment map, the Panda's meshes simplified, so that software WebGL draws it at
-frame rates a person can steer by), and :meth:`SceneStream.push`
-sends a frame: the poses of the bodies that moved since the last push, all inside
-one ``server.atomic()`` block, then ``server.flush()`` after the block (flushing
-inside it dropped delivery to 11-28 fps, docs/design.md section 3). Static bodies get
-their pose once.
-
-Pose updates take a fast path when the installed viser has the internals it uses
-(:class:`PoseWriter`): the handle's pose setters compare the new value with
-``np.allclose`` and cast it again, about 70 us per update, more than half of a
-push and the largest share of a live session's loop; :meth:`SceneStream.push`
-already knows what changed, so it writes the handle's state and queues the same
-``SetPositionMessage``/``SetOrientationMessage`` itself (about 20 us). Without
-those internals it falls back to the setters. Node names come from the model's bodies only: nothing about the
-controller or action map in use reaches the page (the study is single-blind).
+:class:`SceneStream` adds the merged body meshes once, one frame node per body, as its
+:class:`~app.sim.viewer.style.ViewStyle` says, and :meth:`SceneStream.push` sends the poses
+of the bodies that moved in one ``server.atomic()`` block, then ``server.flush()`` after
+it. Pose updates take a fast path (:class:`PoseWriter`) where the installed viser allows.
+Node names come from the model's bodies only: the study is single-blind.
+The measurements behind both: docs/performance.md, "app/sim/viewer/stream.py".
 """
 
 from __future__ import annotations
