@@ -16,9 +16,14 @@ import json
 import time
 from collections.abc import Callable
 
-import mink
 import mujoco
 import numpy as np
+
+try:
+    import mink
+except ImportError as exc:  # an optional extra: the product does not use mink
+    raise SystemExit("bench/ik.py measures mink, an optional dependency: pip install -e '.[bench]' "
+                     "(scripts/setup.sh installs it)") from exc
 
 from app.live.threads import single_thread_blas_here
 from app.sim.controllers import ModeSwitching
