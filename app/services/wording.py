@@ -33,7 +33,8 @@ def status_text(participant_status: str, session_status: str) -> str:
 
 def step_text(plan: SessionPlan, step: Step | None, session_status: str) -> str:
     """The participant's current step as a sentence fragment, e.g. ``"condition 2 of 4, sac
-    (Method B): test trial 1 of 2"``; ``"consent"``; ``"none: every step done"``."""
+    (Method B): test trial 2 of 2"`` (the trial's place among the condition's trials,
+    training and test, as the participant's screen says it); ``"consent"``; ``"none: every step done"``."""
     if step is None:
         return "none: every step done" if session_status == "complete" else "none: withdrawn"
     if step.kind == "consent":
@@ -42,10 +43,8 @@ def step_text(plan: SessionPlan, step: Step | None, session_status: str) -> str:
         return "the end screen"
     conditions = max((s.position or 0) for s in plan.steps)
     where = f"condition {step.position} of {conditions}, {step.condition_id} ({step.condition_label})"
-    if step.kind == "trial":
-        same = [s for s in plan.steps if s.kind == "trial" and s.position == step.position
-                and s.trial_kind == step.trial_kind]
-        index = next(i for i, s in enumerate(same, start=1) if s.id == step.id)
-        return f"{where}: {step.trial_kind} trial {index} of {len(same)}"
+    if step.kind == "trial":  # counted as the participant's screen counts: "Test trial 2 of 2"
+        trials = sum(1 for s in plan.steps if s.kind == "trial" and s.position == step.position)
+        return f"{where}: {step.trial_kind} trial {step.trial_index} of {trials}"
     instrument = INSTRUMENTS.get(step.instrument or "")
     return f"{where}: questionnaire, {instrument.title if instrument else step.instrument}"

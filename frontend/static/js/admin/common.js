@@ -126,3 +126,19 @@ export async function copyText(text, input) {
     return false;
   }
 }
+
+/** Why a running trial's clock is held, in words: the clock states of the session's status. */
+const CLOCK_TEXT = { waiting: "waiting for the participant's view and controller",
+                     page_away: "paused: the participant's view or controller is gone" };
+
+/** A running trial in words ("trial running", "trial paused", or why its clock is held), from a
+ *  session's live status (`paused`, `clock`): every page of the dashboard says the same. */
+export function runningTrialText(live) {
+  if (live.paused) return "trial paused";
+  return CLOCK_TEXT[live.clock] || "trial running";
+}
+
+/** The text with its first letter upper-case. */
+export function sentence(text) {
+  return text ? text[0].toUpperCase() + text.slice(1) : text;
+}

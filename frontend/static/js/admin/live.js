@@ -4,20 +4,18 @@
 // second 3-D view of a scene.
 
 import { h, replace } from "../dom.js";
-import { adminApi, startPage, seconds, subtasksText } from "./common.js";
+import { adminApi, startPage, seconds, runningTrialText, subtasksText } from "./common.js";
 import { trialControls } from "./trial-control.js";
 
 const COLUMNS = ["Participant", "State", "Condition", "Trial", "Time left", "Resets", "Subtasks", "Latency", "Page", "Loop", "Actions"];
 const PAGE_COLUMN = COLUMNS.indexOf("Page");
-const CLOCK_TEXT = { waiting: "waiting for the participant's view and controller",
-                     page_away: "paused: the participant's view or controller is gone" };
 const rows = new Map();
 let tbody = null;
 let viewing = null;
 
 function stateText(s) {
   if (s.session_status !== "active") return s.session_status;
-  if (s.running) return s.paused ? "trial paused" : CLOCK_TEXT[s.clock] || "trial running";
+  if (s.running) return runningTrialText(s);
   return s.kind === "trial" ? "waiting to start" : s.kind || "–";
 }
 

@@ -3,7 +3,7 @@
 
 import { h, replace, announce } from "../dom.js";
 import { SUBTASK_IDS } from "../meta.js";
-import { adminApi, startPage, seconds, subtasksText, when, labelsOf } from "./common.js";
+import { adminApi, startPage, seconds, subtasksText, when, labelsOf, runningTrialText, sentence } from "./common.js";
 import { confirmAction } from "./confirm-dialog.js";
 import { linkBox } from "./link-box.js";
 import { openReplay } from "./replay.js";
@@ -64,7 +64,8 @@ function liveText(live) {
   const pageOpen = live.pages_open === undefined || live.pages_open > 0;
   const latency = pageOpen && live.latency_ms !== null ? `latency ${Math.round(live.latency_ms)} ms` : null;
   if (live.running) {
-    const state = live.paused ? "Trial paused" : (pageOpen ? "Trial running" : "Trial running, the participant's page is not open");
+    const clock = runningTrialText(live);
+    const state = sentence(pageOpen ? clock : `${live.paused ? "trial paused" : "trial held"}: the participant's page is not open`);
     return [`${state}. Time left ${seconds(live.t_left)}`, subtasksText(live.subtasks), latency].filter(Boolean).join("; ") + ".";
   }
   const state = pageOpen ? "The participant's page is open, no trial running" : "No participant page open, no trial running";

@@ -2,7 +2,7 @@
 // participants with their assignment and where they are.
 
 import { h, replace, announce } from "../dom.js";
-import { adminApi, startPage, labelsOf } from "./common.js";
+import { adminApi, startPage, labelsOf, runningTrialText } from "./common.js";
 import { linkBox } from "./link-box.js";
 
 const studyId = Number(location.pathname.split("/").filter(Boolean).pop());
@@ -44,7 +44,7 @@ async function loadParticipants() {
       h("td", {}, p.step_text),
       h("td", {}, order(p.condition_order)),
       h("td", {}, p.assignment_method + (p.latin_square_row !== null ? `, row ${p.latin_square_row}` : "")),
-      h("td", {}, p.live ? (p.live.running ? (p.live.paused ? "trial paused" : "trial running") : "connected") : "–"))))));
+      h("td", {}, p.live ? (p.live.running ? runningTrialText(p.live) : "connected") : "–"))))));
 }
 
 let answersSignature = "";
