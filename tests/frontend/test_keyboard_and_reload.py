@@ -95,6 +95,10 @@ def test_the_keyboard_alone_runs_a_trial(server, viewless_study, browser, artifa
     page.wait_for_timeout(1500)
     page.keyboard.up("KeyW")
     page.keyboard.up("KeyD")
+    # still hidden a moment after letting go, as a person who comes back later: a page shown
+    # at once could still have its last message of D alone (a pump tick between the two
+    # key-ups) applied for a tick before its next message
+    page.wait_for_timeout(300)
     page.evaluate("""() => {
         Object.defineProperty(document, 'visibilityState', {configurable: true, get: () => 'visible'});
         document.dispatchEvent(new Event('visibilitychange'));
