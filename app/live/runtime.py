@@ -34,6 +34,7 @@ import numpy as np
 import viser
 
 from app.live.channel import InputChannel, InputSnapshot, InputState
+from app.live.clock import ManualClock
 from app.live.conditions import Condition, ControllerFactory, mode_label
 from app.live.errors import SessionClosedError, TrialError
 from app.live.input import BUTTON_BITS
@@ -120,15 +121,20 @@ class SessionRuntime(LiveSession):
     def __init__(self, *, sink: SampleSink | None = None, on_event: EventCallback | None = None,
                  on_trial_end: TrialEndCallback | None = None, world: World | None = None,
                  config: RuntimeConfig = RuntimeConfig(), controllers: ControllerFactory | None = None,
-                 name: str = "session") -> None:
+                 name: str = "session", clock: ManualClock | None = None) -> None:
+        """clock: None runs the loop on its own thread on ``time.monotonic``; a
+        :class:`~app.live.clock.ManualClock` starts no thread and :meth:`step` runs the ticks
+        (tests)."""
         self.config, self.name = config, name
+        self._clock = clock
+        self._now = time.monotonic if clock is None else clock.now  # [s]
         self.world = world if world is not None else World()
         self.monitor = SubtaskMonitor(self.world)
         self.controller: Controller = ModeSwitching()  # replaced at each trial start
         self._sink, self._on_event, self._on_trial_end = sink, on_event, on_trial_end
         self._controllers = controllers or ControllerFactory()
         self._state_dim = 8 if self.world.config.state_includes_gripper else 7
-        self.input = InputState()
+        self.input = InputState(clock=self._now)
         self._requests: queue.SimpleQueue[tuple[str, Any, Future]] = queue.SimpleQueue()
         self._trial: Trial | None = None
         self.last_summary: TrialSummary | None = None
@@ -154,9 +160,11 @@ class SessionRuntime(LiveSession):
         try:
             hide_gui(self._server)
             self.stream = SceneStream(self._server, self.world)
-            self._publish_status(time.monotonic())
-            self._thread = threading.Thread(target=self._run, name=f"live-{name}", daemon=True)
-            self._thread.start()
+            self._publish_status(self._now())
+            self._thread: threading.Thread | None = None
+            if clock is None:
+                self._thread = threading.Thread(target=self._run, name=f"live-{name}", daemon=True)
+                self._thread.start()
         except BaseException:
             self._server.stop()
             raise
@@ -215,9 +223,10 @@ class SessionRuntime(LiveSession):
             self._closed = True
         self.input.closed = True
         self._stop.set()
-        if self._thread.is_alive() and threading.current_thread() is not self._thread:
-            self._thread.join(timeout=5.0)
-        now = time.monotonic()
+        thread = self._thread
+        if thread is not None and thread.is_alive() and threading.current_thread() is not thread:
+            thread.join(timeout=5.0)
+        now = self._now()
         if self._trial is not None:
             self._end("aborted", now)
         while True:
@@ -263,6 +272,22 @@ class SessionRuntime(LiveSession):
                 self._timer.skip(int(-wait / period))
                 deadline = time.perf_counter()
 
+    def step(self, ticks: int = 1) -> None:
+        """Run ``ticks`` loop ticks now, on this thread: each at the manual clock's time, which
+        then moves on by one control period (``world.dt`` [s]). Only for a runtime built with a
+        :class:`~app.live.clock.ManualClock`. The ticks are those of the loop thread without its
+        waits: no phase lock, never late."""
+        clock = self._clock
+        if clock is None:
+            raise RuntimeError("this runtime runs its own loop thread; step() needs a ManualClock")
+        if self._closed:
+            raise SessionClosedError("this live session has ended")
+        for _ in range(ticks):
+            now, began = clock.now(), time.perf_counter()
+            self._guard("tick", self._tick, now)
+            self._timer.record(now, time.perf_counter() - began, False)
+            clock.advance(self.world.dt)
+
     def _tick(self, now: float) -> None:
         done: list[tuple[Future, BaseException | None]] = []
         try:
@@ -291,7 +316,7 @@ class SessionRuntime(LiveSession):
             if self._guard("push", self.stream.push, default=0):
                 self._frames += 1
                 if stepped:
-                    self._latency.frame_sent(snap.received_at, time.monotonic())
+                    self._latency.frame_sent(snap.received_at, self._now())
             self._publish_status(now)
         finally:
             for future, error in done:
