@@ -1,5 +1,6 @@
 """Fixtures of the live-session tests: an in-memory sample sink, an event log, a stick
-feeder that plays the participant's page, and a real uvicorn server on a free port."""
+feeder that plays the participant's page, a runtime on a manual clock that the tests step
+tick by tick, and a real uvicorn server on a free port."""
 
 from __future__ import annotations
 
@@ -14,6 +15,7 @@ from typing import Any
 import numpy as np
 import pytest
 
+from app.live.clock import ManualClock
 from app.live.errors import SessionClosedError
 from app.live.runtime import SessionRuntime
 from app.pilot.page_input import FrameClock
@@ -115,6 +117,32 @@ class StickFeeder:
         self._thread.join(5)
 
 
+class SteppedPage:
+    """Plays the participant's page on a runtime that the test steps (see
+    :class:`~app.live.clock.ManualClock`): before each tick, the input frame the page would
+    send at that time; ``buttons`` counters can be changed between ticks."""
+
+    def __init__(self, runtime: SessionRuntime) -> None:
+        self.runtime = runtime
+        self.channel = runtime.open_input()
+        self.buttons = {"gripper": 0, "reset": 0, "mode": 0}
+        self._seq = itertools.count(1)
+
+    def send(self, stick: tuple[float, float] = (0.0, 0.0)) -> list[dict[str, Any]]:
+        """One input frame now; returns the replies."""
+        return self.channel.receive(input_frame(next(self._seq), stick, **self.buttons))
+
+    def run(self, ticks: int, stick: tuple[float, float] | None = (0.0, 0.0)) -> None:
+        """``ticks`` control steps, the page sending ``stick`` before each (None: silent)."""
+        for _ in range(ticks):
+            if stick is not None:
+                self.send(stick)
+            self.runtime.step()
+
+    def close(self) -> None:
+        self.channel.close()
+
+
 def wait_until(predicate: Callable[[], bool], timeout: float = 5.0, what: str = "condition") -> None:
     end = time.monotonic() + timeout
     while not predicate():
@@ -171,3 +199,34 @@ def rt(live):
     yield runtime
     if runtime.status()["running"]:
         runtime.abort().result(2)
+
+
+@pytest.fixture(scope="module")
+def stepped():
+    """A real runtime on a manual clock (no loop thread: the test runs its ticks), shared by a
+    test module, with its clock, sample sink and event log."""
+    clock, sink, log = ManualClock(), ListSink(), EventLog()
+    runtime = SessionRuntime(sink=sink, on_event=log.on_event, on_trial_end=log.on_trial_end, name="stepped",
+                             clock=clock)
+    yield runtime, clock, sink, log
+    runtime.close()
+
+
+@pytest.fixture
+def srt(stepped):
+    """The module's stepped runtime, its samples and events cleared, no trial left running."""
+    runtime, _, sink, log = stepped
+    sink.samples.clear()
+    log.clear()
+    yield runtime
+    if runtime.status()["running"]:
+        runtime.abort()
+        runtime.step()
+
+
+@pytest.fixture
+def page(srt):
+    """The participant's page on the stepped runtime, closed (stick centred) after the test."""
+    player = SteppedPage(srt)
+    yield player
+    player.close()
