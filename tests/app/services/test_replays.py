@@ -46,9 +46,11 @@ def test_unattended_and_surplus_replays_are_closed(track):
             time.sleep(0.1)
         assert hub.port_of_key(first.key) is None and not listening(port)
 
-        kept = [hub.open(k, track) for k in (2, 3)]
-        for replay in kept:
+        kept = []
+        for k in (2, 3):  # each attached at once: opening the next can take over connect_within_s
+            replay = hub.open(k, track)
             assert hub.attach(replay.key) is replay
+            kept.append(replay)
         newest = hub.open(4, track)  # a third: the oldest of the two goes
         assert hub.open_keys == [kept[1].key, newest.key]
         hub.detach(kept[1].key)  # its page left
