@@ -61,8 +61,8 @@ def test_answers_on_the_participants_and_the_study_page(server, answers_study, b
         page.locator("#trials-table").wait_for()
         # the status, the step and an overridden outcome in words, not as stored
         assert page.inner_text("#p-status") == "taking part"
-        step = page.inner_text("#p-step")
-        assert step.startswith("condition 2 of ") and step.endswith(": training trial 1 of 2"), step  # as the participant reads it
+        step = page.inner_text("#p-step")  # its trial as the participant reads it
+        assert step.startswith("condition 2 of ") and step.endswith(": training trial 1 of 2"), step
         assert "all but the pour (set by admin" in page.inner_text("#trials-table tbody tr:first-child")
         row = page.locator("#questionnaires-table tr[data-instrument='nasa_tlx']")
         row.wait_for()
