@@ -8,9 +8,12 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 
 from models.registry import make_variant  # noqa: E402
+
+VARIANTS = ("scl", "ae", "ae_loss", "noah", "noah_loss")  # the order of their colours, C0 to C4
 
 
 def _label(variant: str) -> str:
@@ -22,16 +25,42 @@ def _axes(n: int):
     return fig, axes[0]
 
 
-def plot_linearity(results: dict, out: str | Path) -> Path:
-    """results: {task: {variant: linearity_curve(...)}} -> one panel per task."""
-    fig, axes = _axes(len(results))
-    for ax, (task, per_variant) in zip(axes, results.items()):
-        for v, c in per_variant.items():
-            ax.plot(c["stick_norms"], c["cosine_mean"], marker="o", ms=3, label=_label(v))
-        ax.set(title=task, xlabel="stick norm ||s|| (1 = full deflection)", ylim=(None, 1.02))
+def plot_linearity(results: dict, out: str | Path, study_maps: dict | None = None) -> Path:
+    """results: {task: {variant: curve}}, each curve from :func:`models.evaluation.linearity.linearity_curve`
+    or :func:`~models.evaluation.linearity.across_seeds` (then a band of ± one std over seeds);
+    one panel per task, and one of ``study_maps`` ({name: curve}) when given. On the latent
+    axis (log scale), a curve's data latents are marked: median (v) and 95th percentile (^)."""
+    panels = {**results, **({"study maps": study_maps} if study_maps else {})}
+    fig, axes = _axes(len(panels))
+    for ax, (task, per_variant) in zip(axes, panels.items()):
+        latent = False
+        for i, (v, c) in enumerate(per_variant.items()):
+            latent = "latent_norms" in c
+            x = np.asarray(c["latent_norms"] if latent else c["stick_norms"])
+            y = np.asarray(c["cosine_mean"])
+            variant = c.get("variant", v)
+            color = f"C{VARIANTS.index(variant)}" if variant in VARIANTS else f"C{i}"  # one colour per variant
+            label = f"{_label(variant)} (study map)" if "variant" in c else _label(v)
+            ax.plot(x, y, marker="o", ms=3, color=color, label=label)
+            spread = c.get("cosine_std_over_seeds")
+            if spread is not None and c.get("seeds", 1) > 1:
+                ax.fill_between(x, y - np.asarray(spread), y + np.asarray(spread), color=color, alpha=0.15, lw=0)
+            for q, marker in (("median", "v"), ("p95", "^")):
+                at = (c.get("data_latents") or {}).get(q)
+                if latent and at is not None and x[0] <= at <= x[-1]:
+                    ax.plot([at], [np.interp(at, x, y)], marker, ms=8, color=color, mec="k", mew=0.6)
+        ax.set(title=task,
+               xlabel="latent action norm ||a||" if latent else "stick norm ||s|| (1 = full deflection)")
+        if latent:
+            ax.set_xscale("log")
         ax.grid(alpha=0.3)
+    lowest = min(min(c["cosine_mean"]) for per in panels.values() for c in per.values())
+    axes[0].set_ylim(min(lowest - 0.05 * (1.0 - lowest), 0.99), 1.0 + 0.05 * max(1.0 - lowest, 0.01))  # shared
     axes[0].set_ylabel("cosine(f, linearisation at a = 0)")
-    axes[-1].legend(fontsize=8)
+    for ax in axes:
+        ax.legend(fontsize=7)
+    axes[0].get_legend().set_title("v median, ^ 95th pct of the data latents;\nband ± std over seeds",
+                                   prop={"size": 6})
     fig.tight_layout()
     fig.savefig(out, dpi=120)
     plt.close(fig)

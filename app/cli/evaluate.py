@@ -18,6 +18,8 @@ from app.cli.common import (
 )
 
 ALL_VARIANTS = "scl,ae,ae_loss,noah,noah_loss"
+LATENT_NORMS = [float(r) for r in np.round(np.geomspace(1e-3, 10.0, 17), 6)]  # 4 per decade
+STICK_NORMS = [float(r) for r in np.round(np.linspace(0.1, 3.0, 12), 3)]
 
 
 def _common(p: argparse.ArgumentParser, epochs: int, seeds: int) -> None:
@@ -45,9 +47,16 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     r.set_defaults(run=run_regression)
 
     lin = esub.add_parser("linearity", help="Fig. 4: cosine of f and its linearisation against ||a||")
-    _common(lin, epochs=1000, seeds=1)
-    lin.add_argument("--norms", type=float, nargs="+", default=list(np.round(np.linspace(0.1, 3.0, 12), 3)),
-                     help="stick norms (1 = full deflection)")
+    _common(lin, epochs=1000, seeds=5)
+    lin.add_argument("--axis", choices=("latent", "stick"), default="latent",
+                     help="latent: the norm of the latent action a, with the data latents' median and 95th "
+                          "percentile marked (default, the paper's axis); stick: the stick deflection, 1 = full")
+    lin.add_argument("--norms", type=float, nargs="+",
+                     help=f"the norms on that axis (default latent {LATENT_NORMS[0]:g} to {LATENT_NORMS[-1]:g} "
+                          f"in {len(LATENT_NORMS)} log steps; stick {STICK_NORMS[0]:g} to {STICK_NORMS[-1]:g})")
+    lin.add_argument("--study-maps", nargs="+", metavar="MAP", default=[],
+                     help="map folders (e.g. maps/scl maps/ae_loss maps/noah) shown in a panel of their own, "
+                          "on the test split of the demonstrations each was trained on")
     lin.add_argument("--plot", metavar="PNG", default="linearity.png", help="plot file (default linearity.png)")
     lin.set_defaults(run=run_linearity)
 
@@ -103,18 +112,59 @@ def run_regression(args: argparse.Namespace) -> int:
 def run_linearity(args: argparse.Namespace) -> int:
     from analysis.offline.figures import plot_linearity
     from models.deploy import deploy
-    from models.evaluation.linearity import linearity_curve
 
+    norms = np.asarray(args.norms or (LATENT_NORMS if args.axis == "latent" else STICK_NORMS))
+    # the saved maps first: a wrong folder is told before the hours of training
+    study = {Path(folder).name: _study_map_linearity(folder, norms, args.axis) for folder in args.study_maps}
     splits, grid = _grid(args)
-    results = {task: {v: linearity_curve(deploy(ms[0]), splits[task].test[0], np.asarray(args.norms))
+    results = {task: {v: _linearity_of([deploy(m) for m in ms], splits[task].test, norms, args.axis)
                       for v, ms in per.items()} for task, per in grid.items()}
-    plot = plot_linearity(results, args.plot)
-    for task, per in results.items():
+    plot = plot_linearity(results, args.plot, study_maps=study)
+    key = "latent_norms" if args.axis == "latent" else "stick_norms"
+    for task, per in {**results, **({"study maps": study} if study else {})}.items():
         for v, c in per.items():
-            print(f"{task:24s} {v:10s} cosine at ||s||={c['stick_norms'][-1]:.2f}: {c['cosine_mean'][-1]:.4f}")
+            where = c.get("data_latents")
+            print(f"{task:24s} {v:10s} cosine at ||{'a' if args.axis == 'latent' else 's'}||={c[key][-1]:g}: "
+                  f"{c['cosine_mean'][-1]:.4f}" + (f"; data latents' median {where['median']:.3g}, "
+                                                   f"95th percentile {where['p95']:.3g}" if where else ""))
     print(f"plot: {plot}")
-    write_json(args.json, {"config": _config(args, splits), "plot": str(plot), "tasks": results})
+    write_json(args.json, {"config": {**_config(args, splits), "axis": args.axis, "study_maps": args.study_maps},
+                           "plot": str(plot), "tasks": results, "study_maps": study})
     return 0
+
+
+def _linearity_of(maps: list, test: tuple[np.ndarray, np.ndarray], norms: np.ndarray, axis: str) -> dict:
+    """One variant's seeds on one task's test split: the curve over seeds, and where its
+    data latents lie (each seed's median and 95th percentile, averaged over seeds)."""
+    from models.evaluation.linearity import across_seeds, data_latent_norms, linearity_curve
+
+    out = across_seeds([linearity_curve(m, test[0], norms, axis=axis) for m in maps])
+    latents = [data_latent_norms(m, *test) for m in maps]
+    out["data_latents"] = {q: float(np.mean([d[q] for d in latents])) for q in ("median", "p95")}
+    return out
+
+
+def _study_map_linearity(folder: str, norms: np.ndarray, axis: str) -> dict:
+    """A saved map on the test split of the demonstrations its map.json names (a path as
+    recorded, else beside the map's folder), prepared as it was trained."""
+    from analysis.offline.grid import load_tasks
+    from models.deploy import load_map
+    from models.errors import DataError
+    from models.preprocessing import Preprocessing
+
+    m = load_map(folder, dtype=np.float64)
+    data = m.meta["data"]
+    source = Path(data["source"])
+    if not source.exists():
+        source = Path(folder).parent / source.name
+    if not source.exists():
+        raise DataError(f"{folder}: its demonstrations {data['source']} are neither there nor beside the map")
+    (splits,) = load_tasks(source, None, k=int(data["k"]),
+                           preprocessing=Preprocessing.from_json(m.meta.get("preprocessing"))).values()
+    if data.get("fingerprint") and splits.fingerprint != data["fingerprint"]:
+        raise DataError(f"{folder}: {source} is not the data the map was trained on (fingerprint "
+                        f"{splits.fingerprint}, the map's {data['fingerprint']})")
+    return {"variant": m.variant, **_linearity_of([m], splits.test, norms, axis)}
 
 
 def run_simteleop(args: argparse.Namespace) -> int:

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from app.cli.main import main
+from tests.conftest import REPO
 
 pytestmark = pytest.mark.slow
 
@@ -97,11 +98,24 @@ def test_eval_regression_resumes_from_its_maps_folder(robottasks9, tmp_path, cap
 def test_eval_linearity_and_simteleop_write_json_and_png(robottasks9, tmp_path):
     js, png = tmp_path / "lin.json", tmp_path / "lin.png"
     assert main(["eval", "linearity", "--data", str(robottasks9), "--tasks", "pouring",
-                 "--variants", "scl,ae", "--epochs", "2", "--norms", "0.5", "2",
+                 "--variants", "scl,ae", "--epochs", "2", "--seeds", "2", "--norms", "0.5", "2",
+                 "--study-maps", str(REPO / "maps" / "noah"),
                  "--json", str(js), "--plot", str(png)]) == 0
-    lin = json.loads(js.read_text())["tasks"]["pouring"]
+    out = json.loads(js.read_text())
+    lin = out["tasks"]["pouring"]
     assert lin["scl"]["cosine_mean"] == pytest.approx([1.0, 1.0], abs=1e-6)  # SCL is linear
+    assert lin["ae"]["latent_norms"] == [0.5, 2.0] and lin["ae"]["seeds"] == 2  # the paper's axis, over seeds
+    assert len(lin["ae"]["cosine_mean_per_seed"]) == 2 and len(lin["ae"]["cosine_std_over_seeds"]) == 2
+    where = lin["ae"]["data_latents"]
+    assert 0 < where["median"] <= where["p95"]
+    study = out["study_maps"]["noah"]  # a bundled map, on its own demonstrations' test split
+    assert study["variant"] == "noah" and 0 < study["data_latents"]["median"] <= study["data_latents"]["p95"]
+    assert all(-1 <= c <= 1 for c in study["cosine_mean"])
     assert png.stat().st_size > 10_000
+    assert main(["eval", "linearity", "--data", str(robottasks9), "--tasks", "pouring", "--variants", "scl",
+                 "--epochs", "2", "--seeds", "1", "--axis", "stick", "--json", str(js), "--plot", str(png)]) == 0
+    stick = json.loads(js.read_text())["tasks"]["pouring"]["scl"]
+    assert stick["stick_norms"][0] == pytest.approx(0.1) and "latent_norms" not in stick
     js, png = tmp_path / "sim.json", tmp_path / "sim.png"
     assert main(["eval", "simteleop", "--data", str(robottasks9), "--tasks", "pouring",
                  "--variants", "noah", "--epochs", "2", "--norms", "1", "--actions", "16",
@@ -109,6 +123,25 @@ def test_eval_linearity_and_simteleop_write_json_and_png(robottasks9, tmp_path):
     sim = json.loads(js.read_text())["tasks"]["pouring"]["noah"]
     assert set(sim) >= {"nonlinear", "linearised"} and sim["nonlinear"]["distance_mean"][0] >= 0
     assert png.exists()
+
+
+def test_a_study_map_on_other_demonstrations_than_its_own_is_refused(robottasks9, tmp_path, capsys):
+    import shutil
+
+    folder = tmp_path / "lab" / "noah"
+    shutil.copytree(REPO / "maps" / "noah", folder)
+    meta = json.loads((folder / "map.json").read_text())
+    meta["data"]["source"] = "gone/demos.npz"  # not there: the demonstrations beside the map are read
+    (folder / "map.json").write_text(json.dumps(meta))
+    with np.load(REPO / "maps" / "demos.npz") as demos:
+        changed = {k: demos[k] for k in demos.files}
+    changed["joint_positions"] = changed["joint_positions"] + 1e-3
+    np.savez(tmp_path / "lab" / "demos.npz", **changed)
+    assert main(["eval", "linearity", "--data", str(robottasks9), "--tasks", "pouring", "--variants", "scl",
+                 "--epochs", "1", "--seeds", "1", "--study-maps", str(folder),
+                 "--json", str(tmp_path / "l.json"), "--plot", str(tmp_path / "l.png")]) == 2
+    err = capsys.readouterr().err
+    assert "is not the data the map was trained on" in err and str(folder) in err
 
 
 def test_bad_input_gives_a_clear_error_and_exit_code(tmp_path, capsys):
