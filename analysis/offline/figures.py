@@ -28,20 +28,22 @@ def _axes(n: int):
 def plot_linearity(results: dict, out: str | Path, study_maps: dict | None = None) -> Path:
     """results: {task: {variant: curve}}, each curve from :func:`models.evaluation.linearity.linearity_curve`
     or :func:`~models.evaluation.linearity.across_seeds` (then a band of ± one std over seeds);
-    one panel per task, and one of ``study_maps`` ({name: curve}) when given. On the latent
+    one panel per task, and one of ``study_maps`` ({folder: curve}) when given. On the latent
     axis (log scale), a curve's data latents are marked: median (v) and 95th percentile (^)."""
     panels = {**results, **({"study maps": study_maps} if study_maps else {})}
     fig, axes = _axes(len(panels))
     for ax, (task, per_variant) in zip(axes, panels.items()):
-        latent = False
+        latent, drawn = False, []
         for i, (v, c) in enumerate(per_variant.items()):
             latent = "latent_norms" in c
             x = np.asarray(c["latent_norms"] if latent else c["stick_norms"])
             y = np.asarray(c["cosine_mean"])
-            variant = c.get("variant", v)
+            variant = c.get("variant", v)  # a study map's key is its folder
             color = f"C{VARIANTS.index(variant)}" if variant in VARIANTS else f"C{i}"  # one colour per variant
-            label = f"{_label(variant)} (study map)" if "variant" in c else _label(v)
-            ax.plot(x, y, marker="o", ms=3, color=color, label=label)
+            style = ("-", "--", ":", "-.")[drawn.count(variant) % 4]  # two maps of one variant
+            drawn.append(variant)
+            label = f"{_label(variant)}: {v}" if "variant" in c else _label(v)
+            ax.plot(x, y, style, marker="o", ms=3, color=color, label=label)
             spread = c.get("cosine_std_over_seeds")
             if spread is not None and c.get("seeds", 1) > 1:
                 ax.fill_between(x, y - np.asarray(spread), y + np.asarray(spread), color=color, alpha=0.15, lw=0)

@@ -22,8 +22,10 @@ LATENT_NORMS = [float(r) for r in np.round(np.geomspace(1e-3, 10.0, 17), 6)]  # 
 STICK_NORMS = [float(r) for r in np.round(np.linspace(0.1, 3.0, 12), 3)]
 
 
-def _common(p: argparse.ArgumentParser, epochs: int, seeds: int) -> None:
-    p.add_argument("--data", required=True, help="folder of .npy tasks (e.g. RoboTasks9) or one file")
+def _common(p: argparse.ArgumentParser, epochs: int, seeds: int, data_required: bool = True) -> None:
+    p.add_argument("--data", required=data_required,
+                   help="folder of .npy tasks (e.g. RoboTasks9) or one file"
+                        + ("" if data_required else " (leave it out to show only --study-maps)"))
     p.add_argument("--tasks", nargs="+", help="task names (default: every file in --data)")
     p.add_argument("--variants", type=variant_list, default=variant_list(ALL_VARIANTS),
                    help=f"comma-separated variant ids (default {ALL_VARIANTS})")
@@ -47,7 +49,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     r.set_defaults(run=run_regression)
 
     lin = esub.add_parser("linearity", help="Fig. 4: cosine of f and its linearisation against ||a||")
-    _common(lin, epochs=1000, seeds=5)
+    _common(lin, epochs=1000, seeds=5, data_required=False)
     lin.add_argument("--axis", choices=("latent", "stick"), default="latent",
                      help="latent: the norm of the latent action a, with the data latents' median and 95th "
                           "percentile marked (default, the paper's axis); stick: the stick deflection, 1 = full")
@@ -83,7 +85,8 @@ def _grid(args: argparse.Namespace):
 
 
 def _config(args: argparse.Namespace, splits: dict) -> dict:
-    return {"data": str(args.data), "tasks": list(splits), "variants": args.variants, "seeds": args.seeds,
+    return {"data": None if args.data is None else str(args.data), "tasks": list(splits),
+            "variants": args.variants, "seeds": args.seeds,
             "epochs": args.epochs, "k": args.k, "lipschitz_bound": args.lipschitz_bound,
             "batch_size": 256, "lr": 1e-3, "maps": args.maps,
             "preprocessing": preprocessing(args).to_json(), "mse_units": preprocessing(args).units(),
@@ -115,8 +118,11 @@ def run_linearity(args: argparse.Namespace) -> int:
 
     norms = np.asarray(args.norms or (LATENT_NORMS if args.axis == "latent" else STICK_NORMS))
     # the saved maps first: a wrong folder is told before the hours of training
-    study = {Path(folder).name: _study_map_linearity(folder, norms, args.axis) for folder in args.study_maps}
-    splits, grid = _grid(args)
+    if args.data is None and not args.study_maps:
+        raise SystemExit("teleop-study eval linearity: give --data (maps to train), --study-maps (saved maps) "
+                         "or both")
+    study = {folder: _study_map_linearity(folder, norms, args.axis) for folder in args.study_maps}
+    splits, grid = _grid(args) if args.data is not None else ({}, {})
     results = {task: {v: _linearity_of([deploy(m) for m in ms], splits[task].test, norms, args.axis)
                       for v, ms in per.items()} for task, per in grid.items()}
     plot = plot_linearity(results, args.plot, study_maps=study)

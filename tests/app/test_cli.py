@@ -108,7 +108,7 @@ def test_eval_linearity_and_simteleop_write_json_and_png(robottasks9, tmp_path):
     assert len(lin["ae"]["cosine_mean_per_seed"]) == 2 and len(lin["ae"]["cosine_std_over_seeds"]) == 2
     where = lin["ae"]["data_latents"]
     assert 0 < where["median"] <= where["p95"]
-    study = out["study_maps"]["noah"]  # a bundled map, on its own demonstrations' test split
+    study = out["study_maps"][str(REPO / "maps" / "noah")]  # a bundled map, on its own demonstrations' test split
     assert study["variant"] == "noah" and 0 < study["data_latents"]["median"] <= study["data_latents"]["p95"]
     assert all(-1 <= c <= 1 for c in study["cosine_mean"])
     assert png.stat().st_size > 10_000
