@@ -13,9 +13,9 @@ import torch
 
 from models.data import prepare_tuples
 from models.deploy import deploy
-from models.layers import TORCH_OPS
 from models.registry import known_variants
 from models.synthetic import linear_map_demonstrations
+from models.torch_ops import TORCH_OPS
 from models.training import TrainConfig, train_ensemble
 
 

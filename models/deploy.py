@@ -16,7 +16,7 @@ from __future__ import annotations
 import json
 from importlib import metadata
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from safetensors import SafetensorError
@@ -28,8 +28,10 @@ from models.layers import NUMPY_OPS
 from models.preprocessing import Preprocessing
 from models.registry import make_variant, recorded_sizes
 from models.sizes import Sizes, SizesError
-from models.training import TrainConfig, TrainedMember
 from models.variants.base import Variant
+
+if TYPE_CHECKING:  # training imports torch; the deployment form (a live session's worker) never does
+    from models.training import TrainConfig, TrainedMember
 
 FORMAT_VERSION = 1
 WEIGHTS_FILE = "weights.safetensors"
@@ -213,6 +215,8 @@ def load_member(folder: str | Path, variant: str, splits: TupleSplits, seed: int
         v = make_variant(variant, meta["state_dim"], meta["action_dim"], meta["velocity_dim"], stored)
         if set(params) != set(v.param_specs()):
             return None
+        from models.training import TrainedMember  # a cache of training runs: torch is loaded
+
         return TrainedMember(v, seed, params, splits, config, float(scores["validation_mse"]),
                              float(scores["test_mse"]), seconds)
     except (OSError, ValueError, KeyError, TypeError, SafetensorError, DataError):  # missing, unreadable, foreign

@@ -6,6 +6,8 @@ data sizes); deployed parameters have no member axis. The same functions run on
 ``torch.Tensor`` for training and on ``numpy.ndarray`` for deployment: they use
 only ``@``, ``.mT``, ``reshape`` and the ``ops`` given; ``ops.matvec(w, z)``
 applies per-tuple matrices w (*L, out, in) to K vectors z (*L, K, in) -> (*L, K, out).
+This module does not import torch (a live session's worker never loads it); the
+torch ops and the initialisation are in :mod:`models.torch_ops`.
 """
 
 from __future__ import annotations
@@ -17,23 +19,9 @@ from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
-import torch
 
 Array = Any  # torch.Tensor or numpy.ndarray with the same layout
 
-def _torch_matvec(w: torch.Tensor, z: torch.Tensor) -> torch.Tensor:
-    # A product and a sum over the last axis: for many tiny matrices its backward
-    # measured 2-5x faster than torch's batched matmul on this CPU.
-    return (w.unsqueeze(-3) * z.unsqueeze(-2)).sum(-1)
-
-
-TORCH_OPS = SimpleNamespace(
-    tanh=torch.tanh,
-    matvec=_torch_matvec,
-    cat=lambda xs, axis: torch.cat(xs, dim=axis),
-    sum_keep=lambda x, axis: x.sum(axis, keepdim=True),
-    expand=lambda x, shape: x.expand(*shape),
-)
 NUMPY_OPS = SimpleNamespace(
     tanh=np.tanh,
     matvec=lambda w, z: z @ w.mT,
@@ -76,7 +64,9 @@ def linear(h: Array, w: Array, b: Array) -> Array:
         return h @ w.mT + b
     lead = h.shape[:-1]
     h3 = h.reshape(w.shape[0], -1, h.shape[-1])
-    if isinstance(h3, torch.Tensor):
+    if not isinstance(h3, np.ndarray):  # a torch tensor: torch is loaded already
+        import torch
+
         return torch.baddbmm(b, h3, w.mT).reshape(*lead, w.shape[-2])
     return (h3 @ w.mT + b).reshape(*lead, w.shape[-2])
 
@@ -89,22 +79,6 @@ def mlp(p: Mapping[str, Array], prefix: str, n_layers: int, h: Array, ops: Simpl
         if i < n_layers - 1 or out_activation:
             h = ops.tanh(h)
     return h
-
-
-def init_params(specs: Mapping[str, ParamSpec], seeds: list[int]) -> dict[str, torch.Tensor]:
-    """Initialise each member from its own seed, so a seed's weights do not depend
-    on which other members share the ensemble. Returns float32 tensors (M, *shape)."""
-    out: dict[str, torch.Tensor] = {}
-    members = []
-    for seed in seeds:
-        g = torch.Generator().manual_seed(int(seed))
-        members.append({
-            name: (torch.rand(spec.shape, generator=g) * 2 - 1) / math.sqrt(spec.fan_in)
-            for name, spec in specs.items()
-        })
-    for name in specs:
-        out[name] = torch.stack([m[name] for m in members])
-    return out
 
 
 def count_params(specs: Mapping[str, ParamSpec], prefix: str = "") -> int:

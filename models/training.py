@@ -22,11 +22,11 @@ from tqdm.auto import tqdm
 
 from models.autoencoder_step import AutoencoderStep
 from models.data import TupleSplits
-from models.layers import TORCH_OPS, init_params
 from models.lipschitz import SpectralProjector
 from models.memory import freed_memory_retained
 from models.registry import make_variant
 from models.sizes import Sizes
+from models.torch_ops import TORCH_OPS, init_params
 from models.variants.base import Variant
 
 SHUFFLE_SEED_OFFSET = 7919  # keeps the shuffle stream apart from the init stream of a seed

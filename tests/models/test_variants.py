@@ -8,7 +8,8 @@ import torch
 
 from models import UnknownVariantError, known_variants, make_variant
 from models.deploy import deploy
-from models.layers import NUMPY_OPS, TORCH_OPS
+from models.layers import NUMPY_OPS
+from models.torch_ops import TORCH_OPS
 
 PAPER_PARAMS = {"noah": 65_000, "noah_loss": 65_000, "scl": 70_000, "ae": 70_000, "ae_loss": 70_000}
 

@@ -53,6 +53,19 @@ def test_a_trial_in_a_worker_delivers_its_samples_before_its_end(worker):
     wait_until(lambda: worker.recent_stats().get("ticks", 0) > 0, 5, "the dashboard's copy of the stats")
 
 
+def test_a_worker_that_drives_a_map_never_loads_torch(worker):
+    """The deployment form is NumPy and numba: a session's worker maps no torch library,
+    which would cost it hundreds of MB (torch is for training)."""
+    log = worker.test_log
+    log.clear()
+    worker.start_trial(14, 0.5, Condition.action_map_at(MAP)).result(10)
+    with StickFeeder(worker.open_input(), lambda t: (0.5, 0.5)):
+        assert log.wait_summary(timeout=10).reason == "completed"
+    mapped = {line.split()[-1] for line in open(f"/proc/{worker.pid}/maps") if "/" in line}
+    assert any("mujoco" in path for path in mapped)  # the check reads the worker's libraries
+    assert not [path for path in mapped if "torch" in path.lower()]
+
+
 def test_bad_input_is_refused_in_the_server_and_never_moves_the_arm(worker):
     sink, log = worker.test_sink, worker.test_log
     log.clear()
