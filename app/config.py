@@ -66,6 +66,9 @@ class Settings(BaseSettings):
     # PostgreSQL cancels a server's statement (a lock wait included) after this [s]: a 503, not a hang
     database_statement_timeout_s: float = Field(10.0, gt=0)
     live_workers: bool = True  # one process per live session (app.live.worker): the loops use every core
+    # session workers kept started and idle (app.live.warm, about 280 MB each): a page that
+    # connects takes one at once instead of waiting seconds for a worker to start; 0: none
+    live_warm_workers: int = Field(0, ge=0, le=64)
     # a live session whose page has gone (no socket) this long [s] is closed and its worker ends:
     live_idle_close_s: float = Field(60.0, gt=0)  # outside a trial
     live_away_close_s: float = Field(600.0, gt=0)  # with a trial running (its clock held meanwhile)

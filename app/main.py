@@ -66,6 +66,7 @@ def build_context(settings: Settings) -> ServerContext:
         conditions.check(flow.protocols.get(s, study_id))
     return ServerContext(settings=settings, db=db, flow=flow, conditions=conditions,
                          live=LiveHub(db, flow, conditions, workers=settings.live_workers,
+                                      warm_workers=settings.live_warm_workers,
                                       abandon=AbandonPolicy(settings.live_idle_close_s, settings.live_away_close_s),
                                       view_origin=settings.view_origin),
                          study_id=study_id,

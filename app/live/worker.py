@@ -125,6 +125,12 @@ class WorkerSessionRuntime(LiveSession):
         self._writer = threading.Thread(target=self._write, name=f"live-{name}-writer", daemon=True)
         self._writer.start()
 
+    def bind(self, *, sink: SampleSink | None, on_event: EventCallback | None,
+             on_trial_end: TrialEndCallback | None, name: str) -> None:
+        """Give an idle worker (:mod:`app.live.warm`, started with no reports) the session
+        it now serves: where its samples, events and trial ends go. Before its first trial."""
+        self._sink, self._on_event, self._on_trial_end, self.name = sink, on_event, on_trial_end, name
+
     # --- the interface of SessionRuntime --------------------------------------------------
     @property
     def port(self) -> int:

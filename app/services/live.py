@@ -32,6 +32,7 @@ from app.live.registry import LiveSessions
 from app.live.runtime import SessionRuntime
 from app.live.session import LiveSession
 from app.live.trial import ClockPolicy, TrialSummary
+from app.live.warm import WarmWorkers
 from app.live.worker import WorkerSessionRuntime
 from app.services.abandoned import AbandonPolicy, PageAbsence
 from app.services.conditions import StudyConditions
@@ -50,12 +51,13 @@ class LiveHub:
 
     def __init__(self, db: Database, flow: Flow, conditions: StudyConditions, max_sessions: int = 16,
                  workers: bool = True, abandon: AbandonPolicy | None = None,
-                 view_origin: str | None = None) -> None:
+                 view_origin: str | None = None, warm_workers: int = 0) -> None:
         """workers: each participant's session in a process of its own (:mod:`app.live.worker`);
         False: in threads of this process (one core for all of them). abandon: when a session
         whose page has gone is closed (:mod:`app.services.abandoned`). view_origin: the
         address the pages load the 3-D view from (``TELEOP_STUDY_VIEW_URL``; None: a path on
-        the page's own address, or on the other loopback name, see live-view.js)."""
+        the page's own address, or on the other loopback name, see live-view.js). warm_workers:
+        idle workers kept started (:mod:`app.live.warm`; with ``workers`` only)."""
         self.db, self.flow, self.conditions, self.workers = db, flow, conditions, workers
         self.view_origin = view_origin
         self.absence = PageAbsence(abandon or AbandonPolicy())
@@ -75,6 +77,7 @@ class LiveHub:
         self._closing = threading.Event()
         self._watchman = threading.Thread(target=self._close_abandoned, name="live-abandoned", daemon=True)
         self._watchman.start()
+        self.warm = WarmWorkers(warm_workers if workers else 0, self._idle_worker)
 
     # --- runtimes -------------------------------------------------------------------------
     def _build(self, key: str) -> LiveSession:
@@ -86,11 +89,20 @@ class LiveHub:
                        on_event=lambda kind, payload: self._queue_event(pid, kind, payload),
                        on_trial_end=lambda summary: self._worker.submit(self._store_trial_end, pid, summary),
                        name=key[:8])
-        if self.workers:  # the maps the server checked at its start, loaded before the first trial
-            return WorkerSessionRuntime(**reports, preload_maps=self.conditions.factory.loaded())
+        if self.workers:
+            idle = self.warm.take()
+            if idle is not None:
+                idle.bind(**reports)
+                return idle
+            return self._idle_worker(**reports)
         runtime = SessionRuntime(**reports, controllers=self.conditions.factory)
         freeze_long_lived()  # the world and viewer live as long as the session (app.live.heap)
         return runtime
+
+    def _idle_worker(self, **reports: Any) -> WorkerSessionRuntime:
+        """A worker with the maps the server checked at its start loaded before the first
+        trial; without ``reports`` (sink, callbacks, name) an idle one, bound when taken."""
+        return WorkerSessionRuntime(**{"name": "idle", **reports}, preload_maps=self.conditions.factory.loaded())
 
     def key_of(self, participant_id: int) -> str:
         with self._lock:
@@ -291,6 +303,7 @@ class LiveHub:
         """Stop every runtime, store what they reported, stop the writers."""
         self._closing.set()
         self._watchman.join(timeout=10.0)
+        self.warm.close()
         self.sessions.close_all()
         self._worker.shutdown(wait=True)
         self._events.put(None)

@@ -110,3 +110,33 @@ def test_closing_the_session_aborts_its_trial_and_ends_its_worker(database, hub,
         (closed,) = storage.list_events(s, participant_id=participant_id, kind="session_closed")
     assert closed.payload == {"reason": "the test is over", "trial_id": trial_id}
     assert not hub.close_session(participant_id, "again")  # nothing left to close
+
+
+def test_a_warm_worker_serves_the_next_session_at_once_and_is_replaced(database, tmp_path, participant_id):
+    """With an idle worker kept started, a participant's session is ready in well under a
+    second (a worker of its own takes seconds), reports as its own, and the pool refills."""
+    hub = LiveHub(database, Flow(), StudyConditions(tmp_path / "maps"), max_sessions=2, workers=True,
+                  warm_workers=1)
+    try:
+        wait_until(lambda: hub.warm.ready == 1, 60, "the idle worker")
+        idle_pid = hub.warm._ready[0].pid
+        began = time.monotonic()
+        runtime = hub.runtime(participant_id)
+        assert time.monotonic() - began < 1.0 and runtime.pid == idle_pid
+        wait_until(lambda: hub.warm.ready == 1, 60, "a new idle worker")
+        assert hub.warm._ready[0].pid != idle_pid
+        step_id, trial_id = start_first_trial(database, hub, participant_id)
+        assert hub.existing(participant_id) is runtime
+        channel = runtime.open_input()
+        with StickFeeder(channel, lambda t: (1.0, 0.0)):
+            channel.receive(PAGE_READY)
+            wait_until(lambda: not hub.status_of(participant_id)["running"], TRAINING_S + 10, "the trial to end")
+        hub.settle()
+        with database.session() as s:  # what the warm worker reported went to this participant
+            assert storage.get_trial(s, trial_id=trial_id).status is storage.TrialStatus.completed
+            assert storage.count_samples(s, trial_id=trial_id) > 0.75 * 60 * TRAINING_S
+        wait_until(lambda: "trial_end" in stored_kinds(database, participant_id), 5, "the live events stored")
+        spare = hub.warm._ready[0]
+    finally:
+        hub.close()
+    assert worker_gone(spare.pid) and worker_gone(runtime.pid)  # the idle one closed with the hub
