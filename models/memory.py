@@ -73,3 +73,17 @@ def freed_memory_retained() -> Iterator[bool]:
 def retains_freed_memory() -> bool:
     """Whether some caller is inside :func:`freed_memory_retained` in this process."""
     return _depth > 0
+
+
+def return_freed_memory() -> bool:
+    """Give the heap's free pages back to the kernel now (``malloc_trim``), unless some
+    caller retains them; False off glibc. After a one-off build (MuJoCo compiling a
+    model with meshes frees tens of MB that glibc otherwise keeps)."""
+    libc = _libc()
+    if libc is None:
+        return False
+    with _lock:
+        if _depth > 0:
+            return False
+        libc.malloc_trim(0)
+    return True

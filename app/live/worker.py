@@ -50,6 +50,7 @@ from app.live.sinks import SampleSink
 from app.live.threads import realtime_here
 from app.live.trial import SUBTASKS, ClockPolicy, TrialClock, TrialSummary
 from app.sample import Sample
+from models.memory import return_freed_memory
 
 log = logging.getLogger(__name__)
 
@@ -439,6 +440,7 @@ def worker_main(conn: Connection, config: RuntimeConfig, name: str, preload_maps
         conn.send(Failed(reason=f"{type(exc).__name__}: {exc}"))
         return
     freeze_long_lived()  # the world, viewer and maps live as long as the worker (app.live.heap)
+    return_freed_memory()  # what compiling the model and its meshes freed (about 70 MB) to the kernel
     send(Ready(port=runtime.port))
     stop = threading.Event()
 
