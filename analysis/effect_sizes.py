@@ -12,9 +12,8 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.stats import mannwhitneyu, rankdata
 
 
@@ -28,7 +27,7 @@ def epsilon_squared(h: float, n_total: int) -> float:
     return float(h / (n_total - 1))
 
 
-def paired_rank_biserial(a: Sequence[float], b: Sequence[float]) -> float | None:
+def paired_rank_biserial(a: ArrayLike, b: ArrayLike) -> float | None:
     """Matched-pairs rank-biserial correlation of a against b (None when all differences are 0)."""
     d = np.asarray(a, dtype=float) - np.asarray(b, dtype=float)
     d = d[d != 0]
@@ -39,10 +38,10 @@ def paired_rank_biserial(a: Sequence[float], b: Sequence[float]) -> float | None
     return float((plus - minus) / (plus + minus))
 
 
-def rank_biserial(a: Sequence[float], b: Sequence[float]) -> float | None:
+def rank_biserial(a: ArrayLike, b: ArrayLike) -> float | None:
     """Rank-biserial correlation of two independent samples (None when one is empty)."""
-    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    if a.size == 0 or b.size == 0:
+    x, y = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    if x.size == 0 or y.size == 0:
         return None
-    u = mannwhitneyu(a, b, alternative="two-sided").statistic
-    return float(2.0 * u / (a.size * b.size) - 1.0)
+    u = mannwhitneyu(x, y, alternative="two-sided").statistic
+    return float(2.0 * u / (x.size * y.size) - 1.0)

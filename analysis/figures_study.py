@@ -13,6 +13,7 @@ import io
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
@@ -58,10 +59,18 @@ def _brackets(ax: Axes, conditions: list[str], test: TestResult | None, top: flo
     return level + step
 
 
+def _ratings(analysis: StudyAnalysis) -> pd.DataFrame:
+    """The long ratings of ``analysis``, which :func:`analysis.study.analyse` always sets."""
+    if analysis.ratings is None:
+        raise TypeError("the figures need the ratings of analysis.study.analyse(), not None")
+    return analysis.ratings
+
+
 def tlx_violin(analysis: StudyAnalysis, family: str = "paper") -> Figure:
     """Raw NASA-TLX per mapping as violins with each participant's score (Fig. 6)."""
     conditions = analysis.conditions
-    scores = analysis.ratings[analysis.ratings["measure"] == TLX]
+    ratings = _ratings(analysis)
+    scores = ratings[ratings["measure"] == TLX]
     fig = Figure(figsize=(1.4 * len(conditions) + 2.0, 3.8))
     ax = fig.subplots()
     colours = _colours(conditions)
@@ -70,7 +79,8 @@ def tlx_violin(analysis: StudyAnalysis, family: str = "paper") -> Figure:
         v = scores.loc[scores["condition"] == c, "value"].to_numpy(dtype=float)
         if v.size > 1 and np.ptp(v) > 0:
             body = ax.violinplot([v], positions=[i], showmedians=True, widths=0.8)
-            for part in body["bodies"]:
+            # matplotlib types the values of violinplot's dict as Collection, but "bodies" is a list of them
+            for part in body["bodies"]:  # type: ignore[attr-defined]
                 part.set_facecolor(colours[c])
                 part.set_alpha(0.35)
         if v.size:
@@ -90,12 +100,13 @@ def likert_distributions(analysis: StudyAnalysis, family: str = "paper") -> Figu
     """Per Likert item, how many participants gave each rating to each mapping (bubble area),
     the median (bar) and the significant pairs (Fig. 7)."""
     conditions = analysis.conditions
-    items = [i for i in LIKERT.item_ids if likert_measure(i) in set(analysis.ratings["measure"])]
+    ratings = _ratings(analysis)
+    items = [i for i in LIKERT.item_ids if likert_measure(i) in set(ratings["measure"])]
     fig = Figure(figsize=(3.0 * max(1, len(items)), 3.8))
     axes = np.atleast_1d(fig.subplots(1, max(1, len(items)), sharey=True))
     colours = _colours(conditions)
     for ax, item in zip(axes, items):
-        rows = analysis.ratings[analysis.ratings["measure"] == likert_measure(item)]
+        rows = ratings[ratings["measure"] == likert_measure(item)]
         for i, c in enumerate(conditions):
             v = rows.loc[rows["condition"] == c, "value"].to_numpy(dtype=float)
             if not v.size:
@@ -194,9 +205,10 @@ def study_figures(analysis: StudyAnalysis, tables: StudyTables | None = None, *,
     """Every figure of the report: ``tlx_violin``, ``likert``, ``success`` and, when the
     samples can be read, ``trajectories``."""
     figures: dict[str, Figure] = {}
-    if (analysis.ratings["measure"] == TLX).any():
+    ratings = _ratings(analysis)
+    if (ratings["measure"] == TLX).any():
         figures["tlx_violin"] = tlx_violin(analysis, family)
-    if analysis.ratings["measure"].str.startswith("likert.").any():
+    if ratings["measure"].str.startswith("likert.").any():
         figures["likert"] = likert_distributions(analysis, family)
     if analysis.trials is not None and len(analysis.trials):
         figures["success"] = success_bars(analysis)

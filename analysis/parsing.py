@@ -100,7 +100,7 @@ def parse_table(name: str, header: Sequence[str], rows: Sequence[Sequence[str]],
         raise InputError(f"{where} has no column {', '.join(missing)} (it has: "
                          f"{', '.join(header) or 'nothing'}); see codebook.csv for the columns")
     index = {h: i for i, h in enumerate(header)}
-    data: dict[str, list] = {}
+    data: dict[str, pd.Series] = {}
     for column in spec.values():
         if column.name in index:
             cells = [row[index[column.name]] for row in rows]
@@ -128,8 +128,7 @@ def _parse_cells(table: str, column: Column, cells: list[str], locate: Locate) -
                 raise InputError(f"{locate(i)}, column {column.name}: empty, but a value is needed")
             out.append(None)
             continue
-        out.append(_convert(column, text, lambda why, i=i: InputError(
-            f"{locate(i)}, column {column.name}: {why}")))
+        out.append(_convert(column, text, _cell_error(locate, i, column.name)))
     if column.type == "integer":
         return pd.Series(out, dtype="Int64")
     if column.type == "number":
@@ -137,6 +136,11 @@ def _parse_cells(table: str, column: Column, cells: list[str], locate: Locate) -
     if column.type == "boolean":
         return pd.Series(out, dtype="boolean")
     return pd.Series(out, dtype="object")
+
+
+def _cell_error(locate: Locate, i: int, name: str) -> Callable[[str], InputError]:
+    """The error of row i's cell in column ``name``, for the reason it is given."""
+    return lambda why: InputError(f"{locate(i)}, column {name}: {why}")
 
 
 def _convert(column: Column, text: str, error: Callable[[str], InputError]):
@@ -156,14 +160,14 @@ def _convert(column: Column, text: str, error: Callable[[str], InputError]):
         return value
     if column.type == "number":
         try:
-            value = float(text)
+            number = float(text)
         except ValueError:
             raise error(f"{text!r} is not a number") from None
-        if not math.isfinite(value):
+        if not math.isfinite(number):
             raise error(f"{text!r} is not a finite number")
-        if column.name in _NON_NEGATIVE and value < 0:
-            raise error(f"{value} is negative")
-        return value
+        if column.name in _NON_NEGATIVE and number < 0:
+            raise error(f"{number} is negative")
+        return number
     if column.type == "boolean":
         lowered = text.lower()
         if lowered in ("1", "true", "yes"):

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import base64
 import hashlib
+from collections.abc import Mapping
 from html import escape
 from pathlib import Path
 
@@ -174,7 +175,7 @@ def _who_used_what(a: StudyAnalysis) -> str:
     seen = a.ratings[["participant_id", "position", "condition"]].drop_duplicates()
     order = seen.pivot_table(index="participant_id", columns="position", values="condition", aggfunc="first")
     positions = sorted(order.columns)
-    rows = [[escape(str(pid))] + [escape(condition_label(order.at[pid, p])) if isinstance(order.at[pid, p], str)
+    rows = [[escape(str(pid))] + [escape(condition_label(used)) if isinstance(used := order.at[pid, p], str)
                                   else "–" for p in positions] for pid in order.index]
     return _table(["participant"] + [f"position {p}" for p in positions], rows)
 
@@ -186,7 +187,7 @@ def small_groups(a: StudyAnalysis) -> list[str]:
     counts = a.ratings.dropna(subset=["value"]).groupby(["measure", "condition"])["participant_id"].nunique()
     measures_by_counts: dict[str, list[str]] = {}  # measures with the same small groups share a line
     for measure, per in counts.groupby(level="measure"):
-        few = {c: int(n) for (_, c), n in per.items() if n < MIN_GROUP}
+        few = {c: int(n) for c, n in zip(per.index.get_level_values("condition"), per) if n < MIN_GROUP}
         few.update({c: 0 for c in a.conditions if (measure, c) not in per.index})
         if few:
             listed = ", ".join(f"{condition_label(c)} {n}" for c, n in sorted(few.items()))
@@ -213,7 +214,7 @@ def _image(name: str, figure: Figure | bytes) -> str:
             f"<figcaption>{caption}</figcaption></figure>")
 
 
-def build_report(analysis: StudyAnalysis, figures: dict[str, Figure | bytes] | None = None, *,
+def build_report(analysis: StudyAnalysis, figures: Mapping[str, Figure | bytes] | None = None, *,
                  title: str = "Study analysis", source: str | None = None) -> str:
     """The report as one HTML document (figures embedded, no external assets)."""
     a = analysis

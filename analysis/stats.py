@@ -26,6 +26,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from itertools import combinations
+from typing import NotRequired, SupportsFloat, TypedDict
 
 import numpy as np
 import pandas as pd
@@ -49,7 +50,7 @@ class PairResult:
     p_by_correction: dict[str, float | None] = field(default_factory=dict)
 
     def to_dict(self) -> dict:
-        out = {"a": self.a, "b": self.b, "p_value": self.p_value, "effect_size": self.effect_size}
+        out: dict[str, object] = {"a": self.a, "b": self.b, "p_value": self.p_value, "effect_size": self.effect_size}
         if self.p_by_correction:
             out["p_by_correction"] = dict(self.p_by_correction)
         return out
@@ -116,11 +117,25 @@ class TestResult:
                 "note": self.note}
 
 
+class _Common(TypedDict):
+    """The fields of :class:`TestResult` that a test function fixes before it knows its outcome."""
+
+    family: str
+    measure: str
+    test: str
+    groups: tuple[str, ...]
+    n: int
+    alpha: float
+    posthoc: NotRequired[str | None]
+    correction: NotRequired[str | None]
+    pair_effect: NotRequired[str | None]
+
+
 def _p_adjust(correction: str) -> str | None:
     return None if correction == "none" else correction
 
 
-def _num(value: float) -> float | None:
+def _num(value: SupportsFloat) -> float | None:
     value = float(value)
     return value if np.isfinite(value) else None
 
@@ -139,9 +154,9 @@ def kruskal_dunn(table: pd.DataFrame, measure: str, config: StatsConfig) -> Test
     empty = [c for c, v in groups.items() if v.size == 0]
     groups = {c: v for c, v in groups.items() if v.size}
     n = int(sum(v.size for v in groups.values()))
-    base = dict(family="paper", measure=measure, test="kruskal_wallis", groups=tuple(groups), n=n,
-                alpha=config.alpha, posthoc="dunn", correction=config.correction,
-                pair_effect="rank_biserial")
+    base = _Common(family="paper", measure=measure, test="kruskal_wallis", groups=tuple(groups), n=n,
+                   alpha=config.alpha, posthoc="dunn", correction=config.correction,
+                   pair_effect="rank_biserial")
     note = f"no values for {', '.join(empty)}" if empty else None
     if len(groups) < 2:
         return TestResult(**base, statistic=None, p_value=None,
@@ -177,9 +192,9 @@ def friedman_paired(table: pd.DataFrame, measure: str, config: StatsConfig,
     if k == 2:
         return wilcoxon_pair(complete[columns[0]], complete[columns[1]], measure, config,
                              family=family, note=note)
-    base = dict(family=family, measure=measure, test="friedman", groups=tuple(columns), n=n,
-                alpha=config.alpha, posthoc=config.paired_posthoc,
-                correction=config.paired_correction, pair_effect="paired_rank_biserial")
+    base = _Common(family=family, measure=measure, test="friedman", groups=tuple(columns), n=n,
+                   alpha=config.alpha, posthoc=config.paired_posthoc,
+                   correction=config.paired_correction, pair_effect="paired_rank_biserial")
     if k < 2 or n < 2:
         return TestResult(**base, statistic=None, p_value=None, note=_join(
             note, f"needs two or more conditions and participants with all of them "
@@ -202,7 +217,7 @@ def friedman_paired(table: pd.DataFrame, measure: str, config: StatsConfig,
                              paired_rank_biserial(complete[a], complete[b]))
                   for a, b in combinations(columns, 2))
     return TestResult(**base, statistic=_num(chi2), p_value=_num(p), df=k - 1,
-                      effect_size={"name": "kendalls_w", "value": kendalls_w(chi2, n, k)},
+                      effect_size={"name": "kendalls_w", "value": kendalls_w(float(chi2), n, k)},
                       pairs=pairs, note=note)
 
 
@@ -211,8 +226,8 @@ def wilcoxon_pair(a: pd.Series, b: pd.Series, measure: str, config: StatsConfig,
     """Wilcoxon signed-rank test of paired samples a and b (two-sided, zeros dropped)."""
     names = (str(a.name), str(b.name))
     x, y = a.to_numpy(dtype=float), b.to_numpy(dtype=float)
-    base = dict(family=family, measure=measure, test="wilcoxon", groups=names, n=int(x.size),
-                alpha=config.alpha, pair_effect="paired_rank_biserial")
+    base = _Common(family=family, measure=measure, test="wilcoxon", groups=names, n=int(x.size),
+                   alpha=config.alpha, pair_effect="paired_rank_biserial")
     if x.size < 2 or np.all(x == y):
         return TestResult(**base, statistic=None, p_value=None, note=_join(
             note, "fewer than two pairs or no differences: nothing to test"))
@@ -228,8 +243,8 @@ def wilcoxon_pair(a: pd.Series, b: pd.Series, measure: str, config: StatsConfig,
 def spearman(x: pd.Series, y: pd.Series, measure: str, config: StatsConfig, *,
              groups: tuple[str, ...], family: str = "learning") -> TestResult:
     """Spearman's rank correlation of x and y (rho as statistic and effect size)."""
-    base = dict(family=family, measure=measure, test="spearman", groups=groups, n=int(len(x)),
-                alpha=config.alpha)
+    base = _Common(family=family, measure=measure, test="spearman", groups=groups, n=int(len(x)),
+                   alpha=config.alpha)
     if len(x) < 3 or x.nunique() < 2 or y.nunique() < 2:
         return TestResult(**base, statistic=None, p_value=None,
                           note="needs three or more points with varying values")

@@ -25,7 +25,7 @@ from analysis.db_rows import (
     trial_rows,
 )
 from analysis.errors import InputError, NoDataError
-from analysis.parsing import parse_table, read_csv_cells
+from analysis.parsing import Locate, parse_table, read_csv_cells
 from analysis.trajectories import CsvSamples, DbSamples, SampleSource
 
 _LOADED = ("participants", "trials", "questionnaire", "events")
@@ -94,10 +94,20 @@ def load_csv(folder: str | Path, *, include_withdrawn: bool = False) -> StudyTab
                              "trials.csv, questionnaire.csv, events.csv and samples.csv")
         header, rows, lines = read_csv_cells(path)
         frames[name] = parse_table(name, header, rows,
-                                   lambda i, p=path.name, ls=lines: f"{p} line {ls[i]}", path.name)
+                                   _in_file(path.name, lines), path.name)
     samples_path = folder / "samples.csv"
     samples = CsvSamples(samples_path) if samples_path.is_file() else None
     return _finish(frames, str(folder), samples, include_withdrawn, notes)
+
+
+def _in_file(file: str, lines: list[int]) -> Locate:
+    """Where row i of a CSV file is: the file and the line it starts on."""
+    return lambda i: f"{file} line {lines[i]}"
+
+
+def _in_table(table: str) -> Locate:
+    """Where row i of a database table is."""
+    return lambda i: f"database table {table}, row {i + 1}"
 
 
 def load_db(url: str, *, study: str | None = None, include_withdrawn: bool = False) -> StudyTables:
@@ -112,7 +122,7 @@ def load_db(url: str, *, study: str | None = None, include_withdrawn: bool = Fal
                 rows = [[format_cell(row.get(c)) for c in columns]
                         for row in generate(connection, scope)]
                 frames[name] = parse_table(name, columns, rows,
-                                           lambda i, n=name: f"database table {n}, row {i + 1}",
+                                           _in_table(name),
                                            f"the database's {name}")
         source = f"{redact(url)} (study {database.study_name})"
         samples = DbSamples(url, database.study_name, include_withdrawn)

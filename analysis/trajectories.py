@@ -10,7 +10,7 @@ from __future__ import annotations
 from collections.abc import Collection, Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Protocol
+from typing import Protocol, SupportsInt, cast
 
 import numpy as np
 import pandas as pd
@@ -92,7 +92,7 @@ def collect_paths(source: SampleSource, trials: Collection[PathKey], *, every: i
         if chunk.empty:
             continue
         for key, group in chunk.groupby(_KEYS, sort=False):
-            k = (str(key[0]), str(key[1]), int(key[2]), int(key[3]))
+            k = (str(key[0]), str(key[1]), int(cast(SupportsInt, key[2])), int(cast(SupportsInt, key[3])))
             if k in wanted:
                 pieces.setdefault(k, []).append(group[["seq", *_EE]].to_numpy(dtype=float))
     paths = {}

@@ -82,6 +82,7 @@ def train_grid(splits: dict[str, TupleSplits], variants: list[str], seeds: list[
                     if cache_dir is not None:
                         task, seed = pairs[i]
                         save_map(m, member_folder(cache_dir, task, variant, seed, tags[task]))
-            for (t, _), m in zip(pairs, members):
-                grid[t].setdefault(variant, []).append(m)
+            for (t, _), member in zip(pairs, members):
+                assert member is not None  # loaded, or trained just above
+                grid[t].setdefault(variant, []).append(member)
     return grid
