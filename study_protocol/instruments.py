@@ -152,11 +152,13 @@ def check_value(value: object, minimum: int, maximum: int, step: int) -> tuple[i
     if not isinstance(value, int) and not math.isfinite(value):
         return None, f"expected a finite number, got {value!r}"
     scale = f"{minimum} to {maximum}" + (f" in steps of {step}" if step != 1 else "")
-    if value < minimum or value > maximum:
+    # typeshed's numbers.Real declares neither the comparison with an int nor __int__ (every Real
+    # has both), hence the ignores below
+    if value < minimum or value > maximum:  # type: ignore[operator]
         return None, f"{shown(value)} is out of range ({scale})"
-    if value != int(value) or (int(value) - minimum) % step:
+    if value != int(value) or (int(value) - minimum) % step:  # type: ignore[call-overload]
         return None, f"{shown(value)} is not on the scale ({scale})"
-    return int(value), None
+    return int(value), None  # type: ignore[call-overload]
 
 
 def validate_response(instrument: str | Instrument, answers: Mapping[str, object]) -> dict[str, int]:

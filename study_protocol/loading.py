@@ -114,7 +114,8 @@ def _check_size(text: str, source: str) -> None:
         if isinstance(event, yaml.CollectionStartEvent):
             depth += 1
             if depth > MAX_NESTING:
-                raise ProtocolFileError([Issue(source, event.start_mark.line + 1, "", (
+                line = event.start_mark.line + 1 if event.start_mark is not None else None
+                raise ProtocolFileError([Issue(source, line, "", (
                     f"nested more than {MAX_NESTING} levels deep (mappings and lists in one "
                     "another); a protocol needs 3"))])
         elif isinstance(event, yaml.CollectionEndEvent):

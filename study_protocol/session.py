@@ -126,6 +126,7 @@ def allowed_actions(plan: SessionPlan, state: SessionState) -> tuple[str, ...]:
     if state.terminal:
         return ()
     kind = plan.step(state.step).kind  # type: ignore[arg-type]
+    own: tuple[str, ...]
     if kind == "trial":
         own = ("finish_trial", "interrupt_trial") if state.running else ("start_trial",)
     else:

@@ -56,7 +56,7 @@ def test_small_and_bad_sizes():
     assert williams_square(2) == ((0, 1), (1, 0))
     for bad in (-1, 2.0, True):
         with pytest.raises(ProtocolError, match="whole number of conditions"):
-            williams_square(bad)  # type: ignore[arg-type]
+            williams_square(bad)
 
 
 def test_orders_keep_the_first_condition_fixed():
@@ -97,7 +97,7 @@ def test_assign_refuses_a_bad_index():
     p = parse_protocol(BASE)
     for bad in (-1, 1.0, True, "3"):
         with pytest.raises(AssignmentError, match="participant_index must be a whole number"):
-            assign(p, bad)  # type: ignore[arg-type]
+            assign(p, bad)
 
 
 def test_assignment_round_trips_through_json():
@@ -124,7 +124,7 @@ def test_bad_assignment_dicts(data, fragment):
 
 def test_an_assignment_is_a_mapping():
     with pytest.raises(AssignmentError, match="must be a mapping"):
-        Assignment.from_dict(["ms"])  # type: ignore[arg-type]
+        Assignment.from_dict(["ms"])
 
 
 def test_check_assignment_against_the_protocol():

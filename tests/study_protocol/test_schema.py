@@ -310,11 +310,11 @@ def test_several_problems_are_reported_each_on_its_line():
 def test_models_are_frozen_and_forbid_unknown_fields():
     p = parse_protocol(BASE)
     with pytest.raises(ValidationError):
-        p.seed = 3  # type: ignore[misc]
+        p.seed = 3
     with pytest.raises(ValidationError):
-        p.conditions[0].label = "Other"  # type: ignore[misc]
+        p.conditions[0].label = "Other"
     with pytest.raises(ValidationError, match="Extra inputs"):
-        Condition(id="x", kind="mode_switching", label="X", colour="red")  # type: ignore[call-arg]
+        Condition(id="x", kind="mode_switching", label="X", colour="red")
 
 
 def test_rules_hold_for_models_built_in_python_too():

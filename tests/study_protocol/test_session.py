@@ -171,7 +171,7 @@ def test_states_are_immutable(plan):
     after = start_trial(plan, before, "c1.trial1")
     assert (before.attempt, before.running) == (0, False) and (after.attempt, after.running) == (1, True)
     with pytest.raises(ValidationError):
-        before.attempt = 5  # type: ignore[misc]
+        before.attempt = 5
 
 
 def test_state_round_trips_through_json_at_every_step(plan):
