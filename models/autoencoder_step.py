@@ -15,6 +15,7 @@ copy: B rows of (x, a), then for AE (Loss) B rows of (x, -a) and B rows of
 from __future__ import annotations
 
 from collections.abc import Mapping
+from typing import TypeGuard
 
 import torch
 
@@ -90,7 +91,7 @@ class AutoencoderStep:
         self._by_rows: dict[int, tuple[_TanhMLP, _TanhMLP, torch.Tensor, torch.Tensor]] = {}
 
     @staticmethod
-    def supports(variant: Variant) -> bool:
+    def supports(variant: Variant) -> TypeGuard[AutoencoderMap]:
         return isinstance(variant, AutoencoderMap)
 
     def _buffers(self, b: int) -> tuple[_TanhMLP, _TanhMLP, torch.Tensor, torch.Tensor]:

@@ -189,6 +189,7 @@ def _train_batched(variant_id: str, members: list[TupleSplits], seeds: list[int]
                 loss = by_hand(xb, xdb).sum()  # writes every .grad
             else:
                 loss = loss_terms(variant, params, xb, xdb, config.odd_weight).sum()
+                assert flat.grad is not None  # _flat_leaves gave it its buffer
                 flat.grad.zero_()  # not opt.zero_grad(), which would unlink the parameters' grads
                 loss.backward()
             opt.step()

@@ -25,6 +25,7 @@ class AutoencoderMap(Variant):
 
     state_input_layers = (*Variant.state_input_layers, ("dec.W0", "dec.b0"))
     sizes_type = AutoencoderSizes
+    sizes: AutoencoderSizes  # an instance of sizes_type (Variant.__init__ checks)
 
     def decoder_specs(self) -> dict[str, ParamSpec]:
         z = self.sizes

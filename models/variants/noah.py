@@ -36,6 +36,7 @@ class NoahMap(Variant):
 
     state_input_layers = (*Variant.state_input_layers, ("dec.phiW0", "dec.phib0"))
     sizes_type = NoahSizes
+    sizes: NoahSizes  # an instance of sizes_type (Variant.__init__ checks)
     legacy_sizes = {"feature_layers": 2}
 
     odd_by_construction = True

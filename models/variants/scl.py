@@ -45,6 +45,7 @@ class StateConditionedLinearMap(Variant):
 
     state_input_layers = (*Variant.state_input_layers, ("dec.W0", "dec.b0"))
     sizes_type = SclSizes
+    sizes: SclSizes  # an instance of sizes_type (Variant.__init__ checks)
 
     odd_by_construction = True
 
