@@ -217,8 +217,8 @@ def run_figures(run: dict[str, Any]) -> dict[str, float | None]:
 
 
 def _median(values: list[float | None]) -> float | None:
-    values = [v for v in values if v is not None]
-    return float(np.median(values)) if values else None
+    present = [v for v in values if v is not None]
+    return float(np.median(present)) if present else None
 
 
 def summarise(runs: list[dict[str, Any]], throttles: tuple[float, ...]) -> dict[str, dict[str, float | None]]:

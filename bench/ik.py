@@ -106,13 +106,15 @@ def run(states: int = 200, seed: int = 0) -> dict:
     state_only = _median_step_us(set_state, states)
     ours_us = _median_step_us(timed(ours), states) - state_only
     mink_us = _median_step_us(timed(theirs), states) - state_only
-    out = {"states": states, "ours_us": ours_us, "mink_us": mink_us, "ratio": mink_us / ours_us,
-           "twist_error_median": {k: float(np.median(v)) for k, v in errors.items()},
+    ratio = mink_us / ours_us
+    error_median = {k: float(np.median(v)) for k, v in errors.items()}
+    out = {"states": states, "ours_us": ours_us, "mink_us": mink_us, "ratio": ratio,
+           "twist_error_median": error_median,
            "peak_joint_velocity": peaks, "velocity_limit": VELOCITY_LIMIT}
     print(f"IK step, {states} states: ours (DLS) {ours_us:.1f} us, mink (QP, daqp) {mink_us:.1f} us: "
-          f"{out['ratio']:.1f}x")
-    print(f"  twist error |J qdot - twist|, median: ours {out['twist_error_median']['ours']:.2e}, "
-          f"mink {out['twist_error_median']['mink']:.2e}")
+          f"{ratio:.1f}x")
+    print(f"  twist error |J qdot - twist|, median: ours {error_median['ours']:.2e}, "
+          f"mink {error_median['mink']:.2e}")
     print(f"  largest joint velocity: ours {peaks['ours']:.2f} rad/s, mink {peaks['mink']:.2f} rad/s "
           f"(mink's limit {VELOCITY_LIMIT} rad/s)")
     return out

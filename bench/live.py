@@ -131,6 +131,7 @@ def run_once(sessions: int, seconds: float, *, url: str | None = None, pid: int 
     with tempfile.TemporaryDirectory(prefix="teleop-bench-live-") as tmp:
         work = Path(workdir or tmp)
         server: LocalServer | None = None
+        password: str | None
         if url is None:
             protocol = work / "bench-live.yaml"
             protocol.write_text(bench_protocol(seconds + warmup_s + 30.0))
@@ -156,7 +157,7 @@ def run_once(sessions: int, seconds: float, *, url: str | None = None, pid: int 
                 server.stop()
     per_session = _session_results(loads, drive)
     measured = samples.between(drive["t0"], drive["t1"] + 1.0)
-    summary = {key: _median([s[key] for s in per_session])
+    medians = {key: _median([s[key] for s in per_session])
                for key in ("rate_hz", "missed_pct", "input_to_flush_p50_ms", "input_to_flush_p99_ms",
                            "client_fps", "tick_p50_ms", "tick_p99_ms")}
     worst = {"rate_hz": min(s["rate_hz"] for s in per_session),
@@ -166,12 +167,12 @@ def run_once(sessions: int, seconds: float, *, url: str | None = None, pid: int 
              "client_fps": min(s["client_fps"] for s in per_session),
              "tick_p50_ms": max((s["tick_p50_ms"] or 0.0) for s in per_session),
              "tick_p99_ms": max((s["tick_p99_ms"] or 0.0) for s in per_session)}
-    summary["server"] = measured.summary() if pid is not None else {}
+    server_stats: dict[str, float | int | None] = measured.summary() if pid is not None else {}
+    summary: dict[str, Any] = {**medians, "server": server_stats}
     if sampler is not None:
-        summary["server"]["processes"] = sampler.processes  # the server and its session workers
-    if summary["server"].get("cpu_pct_median") is not None and summary["rate_hz"]:  # all its processes
-        summary["server"]["cpu_ms_per_session_tick"] = round(
-            10.0 * summary["server"]["cpu_pct_median"] / (sessions * summary["rate_hz"]), 3)
+        server_stats["processes"] = sampler.processes  # the server and its session workers
+    if (cpu := server_stats.get("cpu_pct_median")) is not None and (rate := medians["rate_hz"]):  # all its processes
+        server_stats["cpu_ms_per_session_tick"] = round(10.0 * cpu / (sessions * rate), 3)
     writer = drive["polls"][-1]["sample_writer"]
     result = {"sessions": sessions, "seconds": drive["t1"] - drive["t0"], "warmup_s": warmup_s,
               "median": summary, "worst": worst, "per_session": per_session,

@@ -93,9 +93,9 @@ def physics_in_use(seed: int = 0) -> dict:
     world = World()
     step, times = world.step, []
 
-    def timed(qdot: np.ndarray) -> None:
+    def timed(joint_velocity: np.ndarray) -> None:
         t0 = time.perf_counter()
-        step(qdot)
+        step(joint_velocity)
         times.append(time.perf_counter() - t0)
 
     world.step = timed  # type: ignore[method-assign]

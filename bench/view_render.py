@@ -171,7 +171,7 @@ def load() -> float:
     return os.getloadavg()[0]
 
 
-def run_variant(browser, name: str, *, seconds: float, throttle: float, viewport: tuple[int, int],
+def run_variant(browser, name: str, *, seconds: float, throttle: float, viewport: tuple[int, ...],
                 screenshot: Path | None) -> dict[str, Any]:
     style, dpr, attrs = variant(name)
     world = World()
@@ -252,7 +252,7 @@ def main(argv: list[str] | None = None) -> int:
                 runs.append(run)
                 print(json.dumps(run), flush=True)
     print(f"\n{'variant':20s} {'fps':>6s} {'draws':>6s} {'js_ms':>7s} {'first_s':>8s}  load")
-    summary = {}
+    summary: dict[str, dict[str, Any]] = {}
     for name in names:
         mine = [r for r in runs if r["variant"] == name]
 
