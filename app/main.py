@@ -47,7 +47,8 @@ def migrate_when_reachable(url: str, wait_s: float) -> None:
         return isinstance(exc, MigrationError) and isinstance(exc.__cause__, OperationalError)
 
     def waiting(state: RetryCallState) -> None:
-        print(f"teleop-study: waiting for the database ({state.outcome.exception()})", file=sys.stderr, flush=True)
+        failed = state.outcome.exception() if state.outcome is not None else None  # set before every sleep
+        print(f"teleop-study: waiting for the database ({failed})", file=sys.stderr, flush=True)
 
     Retrying(retry=retry_if_exception(unreachable), stop=stop_after_delay(wait_s), wait=wait_fixed(1.0),
              before_sleep=waiting, reraise=True)(upgrade, url)

@@ -99,7 +99,8 @@ def install_error_handlers(app: FastAPI) -> None:
         return JSONResponse({"detail": jsonable_encoder(trimmed_validation_errors(list(exc.errors())))},
                             status_code=422)
 
-    app.add_exception_handler(RequestValidationError, invalid_request)
+    # Starlette types a handler as taking any Exception, though it passes only the class it is registered for
+    app.add_exception_handler(RequestValidationError, invalid_request)  # type: ignore[arg-type]
 
     async def too_large(request: Request, _exc: StarletteHTTPException) -> JSONResponse:
         """The body limit (``FastAPI(max_body_size=...)``) stopped reading a request."""
@@ -108,7 +109,7 @@ def install_error_handlers(app: FastAPI) -> None:
                                        f"({limit} bytes, TELEOP_STUDY_MAX_BODY_BYTES); nothing was changed"},
                             status_code=413, headers={"Connection": "close"})
 
-    app.add_exception_handler(413, too_large)
+    app.add_exception_handler(413, too_large)  # type: ignore[arg-type]  # as above: an HTTPException
 
     async def database_away(_request: Request, exc: Exception) -> JSONResponse:
         """The database away or busy (stopped, the network gone, SQLite locked: the driver's

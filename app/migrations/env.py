@@ -6,9 +6,10 @@ optionally ``attributes["connection"]``).
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Literal
 
 from alembic import context
+from alembic.autogenerate.api import AutogenContext
 from sqlalchemy.engine import Connection
 
 import app.db.models  # noqa: F401  (registers every table on Base.metadata)
@@ -19,7 +20,7 @@ config = context.config
 target_metadata = Base.metadata
 
 
-def render_item(type_: str, obj: Any, autogen_context: Any) -> str | bool:
+def render_item(type_: str, obj: Any, autogen_context: AutogenContext) -> str | Literal[False]:
     """Write the app's UTC timestamps as plain ``sa.DateTime(timezone=True)`` in migrations."""
     if type_ == "type" and isinstance(obj, UTCDateTime):
         return "sa.DateTime(timezone=True)"
@@ -53,6 +54,7 @@ def run_migrations_online() -> None:
         _run(connection)
         return
     url = config.attributes.get("url") or config.get_main_option("sqlalchemy.url")
+    assert url is not None, "alembic_config sets the url"
     engine = make_engine(url)
     try:
         with engine.begin() as connection:

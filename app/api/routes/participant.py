@@ -34,6 +34,7 @@ def next_words(where: Where) -> str:
     if s.running:
         return f"{step.condition_label}: {kind} trial {step.trial_index} is running."
     again = " again (the last attempt was interrupted)" if s.attempt else ""
+    assert step.condition_id is not None  # a trial step
     return (f"{step.condition_label}: {kind} trial {step.trial_index} of "
             f"{len([x for x in where.plan.condition_steps(step.condition_id) if x.kind == 'trial'])}, "
             f"{step.duration_s:g} seconds. Press Start when you are ready{again}.")

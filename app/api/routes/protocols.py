@@ -25,6 +25,7 @@ def check(body: ProtocolCheckIn, ctx: CtxDep, _: CurrentAdmin) -> ProtocolCheckO
         raise storage.InvalidValueError(f"protocol must be a bundled protocol ({', '.join(bundled_protocols())}); "
                                         "send a protocol file's text as protocol_yaml")
     text = protocol_text(body.protocol)[1] if body.protocol is not None else body.protocol_yaml
+    assert text is not None  # one of the two was given (checked above)
     result = check_protocol(text, conditions=ctx.conditions, max_steps=ctx.settings.max_protocol_steps)
     return ProtocolCheckOut(ok=result.ok, preview=result.preview,
                             errors=[ProtocolProblemOut(line=p.line, field=p.field, message=p.message)

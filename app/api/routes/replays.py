@@ -15,6 +15,7 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import json
+from typing import Any
 
 from fastapi import APIRouter, WebSocket
 from starlette.websockets import WebSocketDisconnect
@@ -66,8 +67,9 @@ def close_replay(key: str, ctx: CtxDep, _: CurrentAdmin) -> None:
         raise storage.NotFoundError("no open replay has this key (it was closed, or the page left)")
 
 
-def _command(raw: str) -> tuple[str, float | None]:
-    """A control message as (kind, value); ReplayError says what is wrong with it."""
+def _command(raw: str) -> tuple[Any, Any]:
+    """A control message as (kind, value), JSON values that the player's ``command`` checks;
+    ReplayError says what is wrong with it."""
     if len(raw) > MAX_MESSAGE:
         raise ReplayError(f"a replay command is at most {MAX_MESSAGE} bytes")
     try:

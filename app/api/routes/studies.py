@@ -39,6 +39,7 @@ def study_out(ctx, db, study: Study) -> StudyOut:
 def participant_out(ctx, db, p: Participant) -> ParticipantOut:
     where = ctx.flow.where(db, p)
     a = p.assignment
+    assert a is not None  # stored with the participant at enrolment
     return ParticipantOut(id=p.id, code=p.code, status=p.status.value, enrolment_index=p.enrolment_index,
                           condition_order=list(a.condition_order), assignment_method=a.method,
                           latin_square_row=a.latin_square_row, step=where.state.step,
@@ -64,6 +65,7 @@ def create_study(body: StudyIn, ctx: CtxDep, db: SessionDep, _: CurrentAdmin) ->
                                         "send a protocol file's text as protocol_yaml")
     name, text = (protocol_text(body.protocol) if body.protocol is not None
                   else ("uploaded", body.protocol_yaml))
+    assert text is not None  # one of the two was given (checked above)
     protocol = parse_protocol(text, f"protocol of study {body.name!r}", max_steps=ctx.settings.max_protocol_steps)
     ctx.conditions.check(protocol)  # every map is under the map root and loads, before anyone is enrolled
     study = storage.create_study(db, name=body.name, protocol_name=name, protocol_yaml=text)
@@ -91,6 +93,7 @@ def enrol(study_id: RowId, body: EnrolIn, request: Request, ctx: CtxDep, db: Ses
     protocol = ctx.flow.protocols.get(db, study_id)
     participant, token = storage.enrol_participant(
         db, study_id=study_id, code=body.code, plan=lambda index: condition_plan(protocol, index))
+    assert participant.assignment is not None  # enrolment stores it
     return EnrolOut(id=participant.id, code=participant.code, link=participant_link(request, ctx.settings, token),
                     token=token,
                     condition_order=list(participant.assignment.condition_order))
