@@ -58,7 +58,7 @@ def study_summary(db: Session, study_id: int, protocol: Protocol) -> list[dict[s
             items = {item: _median([r[item] for r in responses if item in r]) for item in instrument.item_ids}
             out.append({"condition_id": condition.id, "label": condition.label, "instrument": instrument_id,
                         "title": instrument.title, "n": len(responses), "item_medians": items,
-                        "raw_tlx_median": _median([raw_tlx(instrument_id, r) for r in responses])
+                        "raw_tlx_median": _median([tlx_raw_score(r) for r in responses])
                         if instrument_id == TLX else None})
     return out
 

@@ -9,6 +9,7 @@ tables. One recorder per server: demonstrations are made by one person at a time
 
 from __future__ import annotations
 
+import builtins
 import re
 import secrets
 import threading
@@ -72,8 +73,8 @@ class DemoStore:
     def path(self, name: str) -> Path:
         return self.folder / f"{check_name(name)}.npz"
 
-    def list(self) -> list[dict]:
-        out = []
+    def list(self) -> list[dict[str, Any]]:
+        out: list[dict[str, Any]] = []
         for p in sorted(self.folder.glob("*.npz")):
             try:
                 trajs, period = read_demo_file(p)
@@ -84,7 +85,7 @@ class DemoStore:
                         "sample_period_s": period, "complete": sum(t.complete for t in trajs)})
         return out
 
-    def save(self, name: str, trajectories: list[Trajectory], append: bool = True) -> Path:
+    def save(self, name: str, trajectories: builtins.list[Trajectory], append: bool = True) -> Path:
         """Write ``trajectories`` to ``name`` (after those already there, if ``append``)."""
         path = self.path(name)
         if not trajectories:

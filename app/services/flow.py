@@ -81,6 +81,7 @@ class ProtocolCache:
 def plan_of(protocol: Protocol, participant: Participant) -> SessionPlan:
     """The participant's session plan from the stored assignment."""
     a = participant.assignment
+    assert a is not None  # stored with the participant at enrolment
     assignment = Assignment(participant_index=participant.enrolment_index, order=tuple(a.condition_order),
                             method=a.method, row=a.latin_square_row, seed=a.seed)
     return build_plan(protocol, assignment)
@@ -165,6 +166,7 @@ class Flow:
         with self.lock(participant.id), storage.transaction(db):
             where = self.where(db, participant)
             step = self.trial_step(where, step_id)  # refuse before writing anything
+            assert step.condition_id is not None and step.trial_index is not None and step.trial_kind is not None
             if where.state.running:  # a retry of this very step
                 running = storage.running_trial(db, participant_id=participant.id)
                 if running is not None and running.step_id == step_id:
@@ -190,7 +192,7 @@ class Flow:
             trial = storage.get_trial(db, trial_id=trial_id)
             if trial.status is not storage.TrialStatus.running:
                 return where  # already ended (a withdrawal aborts the running trial itself)
-            done = {k: subtasks.get(k) for k in SUBTASKS}
+            done: dict[str, float | None] = {k: subtasks.get(k) for k in SUBTASKS}
             outcome = classify_outcome(*(done[k] is not None for k in SUBTASKS))
             storage.finish_trial(db, trial_id=trial_id,
                                  status="completed" if completed else "aborted",
@@ -209,12 +211,14 @@ class Flow:
             where = self.where(db, participant)
             if self._passed(where, step_id) and where.plan.step(step_id).kind == "questionnaire":
                 step = where.plan.step(step_id)
+                assert step.condition_id is not None and step.instrument is not None  # a questionnaire step
                 stored = storage.submitted_answers(db, participant_id=participant.id,
                                                    condition_id=step.condition_id, instrument=step.instrument)
                 if stored is not None and stored == validate_response(step.instrument, answers):
                     return where
             apply(where.plan, where.state, "submit_questionnaire", step_id)
             step = where.plan.step(step_id)
+            assert step.condition_id is not None and step.instrument is not None  # submit_questionnaire's step
             checked = validate_response(step.instrument, answers)
             storage.save_questionnaire(db, participant_id=participant.id, condition_id=step.condition_id,
                                        instrument=step.instrument, answers=checked)
@@ -226,6 +230,7 @@ class Flow:
     def close_condition_if_left(db: Session, participant: Participant, step: Step, where: Where) -> None:
         """Record the condition's end when the session has left it after ``step``."""
         following = where.step
+        assert step.condition_id is not None  # a step of a condition
         if following is None or following.condition_id != step.condition_id:
             run = storage.condition_run(db, participant_id=participant.id, condition_id=step.condition_id)
             storage.finish_condition(db, condition_run_id=run.id)

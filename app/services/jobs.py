@@ -85,6 +85,7 @@ class TrainingJobs:
                 proc = subprocess.Popen(command, stderr=subprocess.STDOUT, stdout=subprocess.PIPE, text=True,
                                         bufsize=1)
                 tail: list[str] = []
+                assert proc.stdout is not None  # stdout=PIPE
                 for line in proc.stdout:
                     epoch = epoch_of(line)
                     if epoch is None:

@@ -18,7 +18,7 @@ import time
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from datetime import UTC, datetime
-from typing import Any
+from typing import Any, TypedDict
 
 from sqlalchemy.orm import Session
 from tenacity import RetryCallState, Retrying, retry_if_not_exception_type, stop_after_delay, wait_fixed
@@ -29,8 +29,9 @@ from app.db.models import Participant
 from app.live.control import ControlSeats
 from app.live.heap import freeze_long_lived
 from app.live.registry import LiveSessions
-from app.live.runtime import SessionRuntime
+from app.live.runtime import EventCallback, SessionRuntime, TrialEndCallback
 from app.live.session import LiveSession
+from app.live.sinks import SampleSink
 from app.live.trial import ClockPolicy, TrialSummary
 from app.live.worker import WorkerSessionRuntime
 from app.services.abandoned import AbandonPolicy, PageAbsence
@@ -43,6 +44,15 @@ EVENT_FLUSH_S = 0.25
 MAX_PENDING_EVENTS = 100_000  # per participant, while the database is away
 TRIAL_END_RETRY_S = 120.0  # how long the end of a trial is retried while the database is away
 ABANDON_CHECK_S = 1.0  # how often sessions whose page has gone are looked for
+
+
+class _Reports(TypedDict):
+    """Where a session runtime reports its samples, events and trial ends, and its name."""
+
+    sink: SampleSink
+    on_event: EventCallback
+    on_trial_end: TrialEndCallback
+    name: str
 
 
 class LiveHub:
@@ -82,10 +92,14 @@ class LiveHub:
         if special is not None:
             return special()
         pid = self._owner[key]
-        reports = dict(sink=self.samples,
-                       on_event=lambda kind, payload: self._queue_event(pid, kind, payload),
-                       on_trial_end=lambda summary: self._worker.submit(self._store_trial_end, pid, summary),
-                       name=key[:8])
+
+        def trial_ended(summary: TrialSummary) -> None:  # stored on the worker thread
+            self._worker.submit(self._store_trial_end, pid, summary)
+
+        reports = _Reports(sink=self.samples,
+                           on_event=lambda kind, payload: self._queue_event(pid, kind, payload),
+                           on_trial_end=trial_ended,
+                           name=key[:8])
         if self.workers:  # the maps the server checked at its start, loaded before the first trial
             return WorkerSessionRuntime(**reports, preload_maps=self.conditions.factory.loaded())
         runtime = SessionRuntime(**reports, controllers=self.conditions.factory)
@@ -122,6 +136,7 @@ class LiveHub:
         """Record the start (the rules refuse a wrong step before anything runs), then run it."""
         protocol = self.flow.protocol(db, participant)
         step = self.flow.trial_step(self.flow.where(db, participant), step_id)  # refused before any work
+        assert step.condition_id is not None and step.duration_s is not None  # a trial step has both
         live_condition = self.conditions.live(protocol.condition(step.condition_id))
         runtime = self.runtime(participant.id)
         started = self.flow.start_trial(db, participant, step_id)
@@ -157,7 +172,7 @@ class LiveHub:
 
         def waiting(state: RetryCallState) -> None:
             log.warning("cannot store the end of trial %s yet: %s", summary.trial_id,
-                        str(state.outcome.exception()).splitlines()[0][:200])
+                        str(state.outcome.exception() if state.outcome is not None else None).splitlines()[0][:200])
 
         try:
             Retrying(retry=retry_if_not_exception_type(storage.StorageError), stop=stop_after_delay(TRIAL_END_RETRY_S),

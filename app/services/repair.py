@@ -86,6 +86,7 @@ def _forward(db: Session, flow: Flow, participant: Participant, where: Where) ->
     if step is None or where.state.status != "active":
         return None
     if step.kind == "questionnaire":
+        assert step.condition_id is not None and step.instrument is not None  # a questionnaire step
         if storage.submitted_answers(db, participant_id=participant.id, condition_id=step.condition_id,
                                      instrument=step.instrument) is None:
             return None
