@@ -10,7 +10,13 @@ models can all import it.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple, TypeAlias
+
+if TYPE_CHECKING:
+    import numpy as np
+
+#: a sample's vector: the loop's fresh array, or any sequence of floats
+Vector: TypeAlias = "Sequence[float] | np.ndarray"
 
 #: bits of a sample's ``flags`` (the state after the step)
 FLAG_RESETTING, FLAG_GRIPPER_CLOSED, FLAG_STALE_INPUT = 1, 2, 4
@@ -24,12 +30,12 @@ class Sample(NamedTuple):
     t: float  #: trial time since its start, pauses excluded [s]
     stick: Sequence[float]  #: (2,) the stick applied, x, y in [-1, 1] (0 when the input was stale)
     buttons: int  #: presses applied in this step: bit0 gripper, bit1 reset, bit2 mode
-    q: Sequence[float]  #: (7,) joint positions [rad]
-    qd_cmd: Sequence[float]  #: (7,) commanded joint velocities [rad/s]
-    ee_pos: Sequence[float]  #: (3,) end-effector position, world frame [m]
-    ee_quat: Sequence[float]  #: (4,) end-effector orientation, unit quaternion (w, x, y, z)
-    cup_pos: Sequence[float]  #: (3,) cup position, world frame [m]
-    cup_quat: Sequence[float]  #: (4,) cup orientation, unit quaternion (w, x, y, z)
+    q: Vector  #: (7,) joint positions [rad]
+    qd_cmd: Vector  #: (7,) commanded joint velocities [rad/s]
+    ee_pos: Vector  #: (3,) end-effector position, world frame [m]
+    ee_quat: Vector  #: (4,) end-effector orientation, unit quaternion (w, x, y, z)
+    cup_pos: Vector  #: (3,) cup position, world frame [m]
+    cup_quat: Vector  #: (4,) cup orientation, unit quaternion (w, x, y, z)
     flags: int = 0  #: FLAG_RESETTING | FLAG_GRIPPER_CLOSED | FLAG_STALE_INPUT (input stale or page hidden)
     gripper_m: float | None = None  #: finger opening [m]; demonstration recordings keep it, the table does not
 

@@ -72,7 +72,7 @@ class PageHealth:
                events: list[tuple[str, dict[str, Any]]]) -> None:
         """A ``page_warning`` into ``events`` when ``kind`` crosses its limit (not sooner than
         ``repeat_s`` after the last one)."""
-        if bad and not self._warned[kind] and now - self._last_event[kind] >= self._repeat_s:
+        if bad and value is not None and not self._warned[kind] and now - self._last_event[kind] >= self._repeat_s:
             self._last_event[kind] = now
             events.append(("page_warning", {"kind": kind, "value": round(float(value), 3), "limit": limit}))
         self._warned[kind] = bad

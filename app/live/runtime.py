@@ -286,7 +286,7 @@ class SessionRuntime(LiveSession):
             for kind, payload in self.page_health.page(snap.page, now, running=trial is not None):
                 self._emit(kind, payload)
             stepped = trial is not None and not trial.clock.paused
-            if stepped:
+            if stepped and trial is not None:
                 self._step(trial, snap, now)
             if self._guard("push", self.stream.push, default=0):
                 self._frames += 1

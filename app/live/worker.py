@@ -143,6 +143,7 @@ class WorkerSessionRuntime(LiveSession):
             reason = hello.reason if isinstance(hello, Failed) else repr(hello)
             raise RuntimeError(f"the live session worker could not start: {reason}")
         self._port: int = hello.port
+        assert self._process.pid is not None  # started above
         self.pid: int = self._process.pid
         self._reader = threading.Thread(target=self._read, name=f"live-{name}-reader", daemon=True)
         self._reader.start()
@@ -202,13 +203,13 @@ class WorkerSessionRuntime(LiveSession):
         """The last statistics the worker sent (only its pid before the first), asking for
         fresh ones in the background when they are older than STATS_MAX_AGE_S: a page
         polling every live session never waits on a worker."""
+        asked: Future | None = None
         with self._stats_lock:
-            due = self._stats_asked is None and time.monotonic() - self._stats_at > STATS_MAX_AGE_S
-            if due:
-                self._stats_asked = self._command("stats")
+            if self._stats_asked is None and time.monotonic() - self._stats_at > STATS_MAX_AGE_S:
+                asked = self._stats_asked = self._command("stats")
             cached = self._stats
-        if due:
-            self._stats_asked.add_done_callback(self._stats_arrived)
+        if asked is not None:
+            asked.add_done_callback(self._stats_arrived)
         return {**cached, "worker_pid": self.pid}
 
     def _stats_arrived(self, future: Future) -> None:
