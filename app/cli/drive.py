@@ -41,7 +41,7 @@ def run(args: argparse.Namespace) -> int:
         for traj in tqdm(trajectories, desc=f"drive {path}", unit="demo"):
             world.reset_scene()
             runs.append(policy.run(traj))
-        rates = {s: sum(r["events"][s] is not None for r in runs) / len(runs) for s in SUBTASKS}
+        rates: dict[str, float] = {s: sum(r["events"][s] is not None for r in runs) / len(runs) for s in SUBTASKS}
         rates["complete"] = sum(all(v is not None for v in r["events"].values()) for r in runs) / len(runs)
         report["maps"][path] = {"variant": m.variant, "success_rate": rates, "runs": runs}
         print(f"{path} ({m.variant}): complete {rates['complete']:.0%}, grab {rates['grab']:.0%}, "

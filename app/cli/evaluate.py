@@ -90,7 +90,7 @@ def run_regression(args: argparse.Namespace) -> int:
     print(md)
     if args.markdown:
         Path(args.markdown).write_text(md + "\n")
-    result = {"config": _config(args, splits), "tasks": table}
+    result: dict[str, object] = {"config": _config(args, splits), "tasks": table}
     if args.plot:
         from analysis.offline.figures import plot_regression
 

@@ -157,7 +157,7 @@ class ViaPointSteering:
 
     def start(self) -> None:
         self.index, self.reached = 0, 0
-        self._since = None
+        self._since: float | None = None
         self._closed = False
         self._model = LocalLinearModel()
         self._last: tuple[float, np.ndarray] | None = None  # (view update time, hand position)
@@ -183,8 +183,7 @@ class ViaPointSteering:
         return {}
 
     def act(self, t: float, status: dict, view: PoseTable | None) -> Command:
-        pose = None if view is None else view.pose(HAND)
-        if pose is None:
+        if view is None or (pose := view.pose(HAND)) is None:
             return Command()
         hand, quat = pose
         mode = status.get("mode")
@@ -207,7 +206,7 @@ class ViaPointSteering:
         """``error`` (6,): position [m] and rotation [rad, the hand's axes] still to go."""
         timed = error / FULL_SPEED  # seconds at full deflection, per component
         reach = {label: float(np.linalg.norm(timed[list(pair)])) for label, pair in MODES.items()}
-        best = max(reach, key=reach.get)
+        best = max(reach, key=reach.__getitem__)
         if mode not in MODES or reach[mode] < 0.7 * reach[best]:
             if t - self._mode_pressed_at > 0.3:  # one press, then wait for the page to show the new mode
                 self._mode_pressed_at = t

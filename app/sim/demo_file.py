@@ -75,7 +75,8 @@ def write_demo_file(path: str | Path, trajectories: list[Trajectory], sample_per
     fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".npz.part")
     try:
         with os.fdopen(fd, "wb") as f:
-            np.savez_compressed(f, **arrays)
+            # mypy checks the **dict against allow_pickle: bool too (the names are never that)
+            np.savez_compressed(f, **arrays)  # type: ignore[arg-type]
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
@@ -99,7 +100,7 @@ def read_demo_file(path: str | Path) -> tuple[list[Trajectory], float]:
     parts = [np.split(a[k], cuts) for k in ("joint_positions", "gripper", "time_s")]
     out = []
     for i, (q, g, t) in enumerate(zip(*parts)):
-        events = {}
+        events: dict[str, float | None] = {}
         for s in SUBTASKS:
             v = a.get(f"event_{s}_s")
             events[s] = None if v is None or np.isnan(v[i]) else float(v[i])

@@ -8,6 +8,7 @@ judged by the study's own detectors, and kept at ``record_hz``.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from tqdm import tqdm
@@ -48,7 +49,7 @@ def generate_demonstrations(world: World, config: GenerationConfig = GenerationC
         seed = trajectory_seed(config.seed, i)
         traj = demo.run(seed).every(every)
         tuples = max(0, len(traj.time_s) - config.k)
-        row = {"index": i, "seed": seed, "samples": len(traj.time_s), "tuples": tuples,
+        row: dict[str, Any] = {"index": i, "seed": seed, "samples": len(traj.time_s), "tuples": tuples,
                "duration_s": float(traj.time_s[-1]), "complete": traj.complete,
                **{s: traj.events[s] is not None for s in SUBTASKS},
                **{f"{s}_s": traj.events[s] for s in SUBTASKS}}

@@ -70,7 +70,7 @@ class ReplayTrack:
             raise ReplayError(f"replay samples: time goes back at sample {at} ({self.t[at]:.4f} s)")
 
     @classmethod
-    def from_rows(cls, rows: Iterable[Mapping[str, Any]], pour_s: float | None = None) -> ReplayTrack:
+    def from_rows(cls, rows: Iterable[Mapping[Any, Any]], pour_s: float | None = None) -> ReplayTrack:
         """From stored sample rows (``app.storage.iter_samples`` mappings, in seq order)."""
         cols: dict[str, list] = {k: [] for k in ("t", "stick", "buttons", "flags", "q", "ee", "cup", "cupq")}
         for r in rows:

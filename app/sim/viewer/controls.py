@@ -9,6 +9,7 @@ counter-example). Labels are neutral: nothing names the map in use (single-blind
 from __future__ import annotations
 
 import queue
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal
 
@@ -64,7 +65,7 @@ class ControlPanel:
             axis.on_update(lambda _: self._put(Request("stick", self.stick_value())))
         self.centre.on_click(lambda _: self._centre())
         with gui.add_folder("Robot"):
-            self.buttons = {
+            self.buttons: dict[RequestKind, viser.GuiButtonHandle] = {
                 "gripper": gui.add_button("Open / close gripper"),
                 "reset_arm": gui.add_button("Reset arm"),
                 "reset_scene": gui.add_button("Reset scene"),
@@ -72,18 +73,23 @@ class ControlPanel:
             if has_modes:
                 self.buttons["next_mode"] = gui.add_button("Next mode")
         for kind, button in self.buttons.items():
-            button.on_click(lambda _, k=kind: self._put(Request(k)))
+            button.on_click(self._requester(kind))
         self.status = gui.add_markdown("")
 
     def stick_value(self) -> tuple[float, float]:
         return float(self.axes[0].value), float(self.axes[1].value)
+
+    def _requester(self, kind: RequestKind) -> Callable[[object], None]:
+        """A button's callback: queue the request ``kind``."""
+        return lambda _: self._put(Request(kind))
 
     def _put(self, request: Request) -> None:
         self._queue.put(request)
 
     def _centre(self) -> None:
         for axis in self.axes:  # GUI state only; each slider's callback queues the stick
-            axis.value = 0.0
+            # viser's slider has a value setter, but mypy takes the property for read-only
+            axis.value = 0.0  # type: ignore[misc]
         self._put(Request("stick", (0.0, 0.0)))
 
     def drain(self) -> list[Request]:

@@ -68,7 +68,8 @@ class BodyMesh:
 def box(half: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Box of half sizes (3,): 24 vertices (4 per side, for sharp edges), 12 faces."""
     half = np.asarray(half, dtype=np.float64)
-    verts, faces = [], []
+    verts: list[np.ndarray] = []
+    faces: list[list[int]] = []
     for axis in range(3):
         u, v = (axis + 1) % 3, (axis + 2) % 3  # e_u x e_v = e_axis
         for sign in (1.0, -1.0):

@@ -85,7 +85,7 @@ class PoseWriter:
         if not self.fast:
             handle.position = value
             return
-        impl = handle._impl  # type: ignore[attr-defined]
+        impl = handle._impl
         impl.position[:] = value
         self._queue(self._position(impl.name, (float(value[0]), float(value[1]), float(value[2]))))
 
@@ -93,7 +93,7 @@ class PoseWriter:
         if not self.fast:
             handle.wxyz = value
             return
-        impl = handle._impl  # type: ignore[attr-defined]
+        impl = handle._impl
         impl.wxyz[:] = value
         self._queue(self._orientation(impl.name, (float(value[0]), float(value[1]), float(value[2]),
                                                   float(value[3]))))

@@ -71,10 +71,10 @@ def test_a_handle_without_the_expected_state_falls_back_to_the_setters():
     try:
         writer = PoseWriter(server)
         assert writer.fast
-        writer.check(Plain())  # type: ignore[arg-type]
+        writer.check(Plain())
         assert not writer.fast
         plain = Plain()
-        writer.position(plain, np.array([1.0, 2.0, 3.0]))  # type: ignore[arg-type]
+        writer.position(plain, np.array([1.0, 2.0, 3.0]))
         np.testing.assert_allclose(plain.position, [1.0, 2.0, 3.0])
     finally:
         server.stop()
