@@ -28,7 +28,7 @@ class Sample(NamedTuple):
     unpacked into its columns when stored, its elements converted then."""
 
     t: float  #: trial time since its start, pauses excluded [s]
-    stick: Sequence[float]  #: (2,) the stick applied, x, y in [-1, 1] (0 when the input was stale)
+    stick: Vector  #: (2,) the stick applied, x, y in [-1, 1] (0 when the input was stale)
     buttons: int  #: presses applied in this step: bit0 gripper, bit1 reset, bit2 mode
     q: Vector  #: (7,) joint positions [rad]
     qd_cmd: Vector  #: (7,) commanded joint velocities [rad/s]

@@ -17,7 +17,7 @@ from __future__ import annotations
 import asyncio
 import time
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Protocol, TypeVar
 
 import msgspec
 import numpy as np
@@ -116,7 +116,16 @@ def _collect_strings(value: Any, out: set[str]) -> None:
             _collect_strings(v, out)
 
 
-async def watch(url: str, seconds: float, log: FrameLog, ready: asyncio.Event | None = None) -> FrameLog:
+class FrameSink(Protocol):
+    """What :func:`watch` records into (a :class:`FrameLog`, a :class:`PoseTable`, ...)."""
+
+    def add(self, messages: list[dict[str, Any]], t: float) -> None: ...
+
+
+SinkT = TypeVar("SinkT", bound=FrameSink)
+
+
+async def watch(url: str, seconds: float, log: SinkT, ready: asyncio.Event | None = None) -> SinkT:
     """Connect to ``url`` (``ws://127.0.0.1:PORT``) as a viser client and record frames
     for ``seconds`` [s]."""
     async with websockets.connect(url, subprotocols=[websockets.Subprotocol(SUBPROTOCOL)],
