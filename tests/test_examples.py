@@ -14,6 +14,7 @@ pytestmark = pytest.mark.slow
 
 def _load(rel: str):
     spec = importlib.util.spec_from_file_location(rel.replace("/", "_"), EXAMPLES / rel)
+    assert spec is not None and spec.loader is not None
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module

@@ -33,11 +33,13 @@ def _add_mode_switches(database) -> dict:
                               payload={"t": 1.0 + n, "mode": "rotate" if n % 2 == 0 else "translate"},
                               time=trial.started_at + timedelta(seconds=1 + n))
         with database.engine.begin() as connection:
-            from sqlalchemy import update
+            from typing import cast
+
+            from sqlalchemy import Table, update
 
             from app.db.models import TrialSample
 
-            table = TrialSample.__table__
+            table = cast(Table, TrialSample.__table__)  # SQLAlchemy types it as any FromClause
             connection.execute(update(table).where((table.c.trial_id == trial.id)
                                                    & table.c.seq.in_([2, 5])).values(buttons=4))
         return {"key": ("P001", trial.condition_run.condition_id, str(trial.trial_index), "1"),

@@ -162,7 +162,7 @@ class PersonPace:
             self.until = t + float(self.rng.uniform(*PAUSE_S))
             self.log.append((round(t, 2), f"via-point {self.index} ({status.get('mode')})"))
             return Command((0.0, 0.0), command.presses)
-        return Command(tuple(float(a) * DEFLECTION for a in command.axes), command.presses)
+        return Command((float(command.axes[0]) * DEFLECTION, float(command.axes[1]) * DEFLECTION), command.presses)
 
     def finished(self, view: PoseTable) -> bool:
         """At the last via-point (the hand up over the bin)."""
@@ -191,7 +191,8 @@ def press(page, button: int) -> None:
 def longest_still_run(rows: list, start_t: float, end_t: float) -> list:
     """The longest run of consecutive samples in (start_t, end_t) with a centred stick, no
     press and the gripper closed."""
-    best, run = [], []
+    best: list = []
+    run: list = []
     last_seq = None
     for r in rows:
         still = (start_t < r["t"] < end_t and r["stick_x"] == 0 and r["stick_y"] == 0 and r["buttons"] == 0

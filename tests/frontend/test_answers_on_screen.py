@@ -3,6 +3,8 @@ with its answers and raw TLX, and the study page the medians per condition so fa
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import httpx
 import pytest
 
@@ -15,6 +17,11 @@ pytestmark = pytest.mark.slow
 TLX = {"mental": 40, "physical": 10, "temporal": 35, "performance": 20, "effort": 50, "frustration": 25}
 
 
+def _left(base: str, step: str) -> Callable[[], bool]:
+    """Whether the session at ``base`` has left ``step``."""
+    return lambda: httpx.get(base + "/state").json()["step"]["id"] != step
+
+
 def answer_the_first_condition(server, token: str) -> None:
     """Through the first condition's trials (a page that sends its pad) to both questionnaires."""
     base = f"{server.url}/api/p/{token}"
@@ -23,7 +30,7 @@ def answer_the_first_condition(server, token: str) -> None:
     try:
         for step in ("c1.trial1", "c1.trial2"):
             assert httpx.post(base + f"/trials/{step}/start", timeout=60).status_code == 200
-            wait_for(lambda s=step: httpx.get(base + "/state").json()["step"]["id"] != s, 60, f"{step} to end")
+            wait_for(_left(base, step), 60, f"{step} to end")
     finally:
         page.close()
     assert httpx.post(base + "/questionnaires/c1.nasa_tlx", json={"answers": TLX}).status_code == 200

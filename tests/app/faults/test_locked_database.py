@@ -33,7 +33,9 @@ STATUS_HZ = 10.0  # app.api.live_socket.STATUS_PERIOD_S
 def hold_lock(url: str, backend: str, locked: threading.Event) -> None:
     """Lock the participants' table for LOCK_S."""
     if backend == "sqlite":
-        c = sqlite3.connect(Database(url).url.database, isolation_level=None, timeout=10)
+        path = Database(url).url.database
+        assert path is not None  # a file database
+        c = sqlite3.connect(path, isolation_level=None, timeout=10)
         c.execute("BEGIN EXCLUSIVE")
         locked.set()
         time.sleep(LOCK_S)
@@ -41,11 +43,11 @@ def hold_lock(url: str, backend: str, locked: threading.Event) -> None:
         c.close()
         return
     engine = create_engine(Database(url).url)
-    with engine.connect() as c:
-        c.execute(text("LOCK TABLE participants IN ACCESS EXCLUSIVE MODE"))
+    with engine.connect() as connection:
+        connection.execute(text("LOCK TABLE participants IN ACCESS EXCLUSIVE MODE"))
         locked.set()
         time.sleep(LOCK_S)
-        c.commit()
+        connection.commit()
     engine.dispose()
 
 

@@ -31,7 +31,7 @@ buttons = st.dictionaries(st.sampled_from(["gripper", "reset", "mode", "jump"]),
 
 
 @st.composite
-def near_valid(draw) -> str:
+def near_valid(draw) -> str | bytes:
     """An input, ping or visibility message with some fields replaced, dropped or added."""
     kind = draw(st.sampled_from(["input", "ping", "visibility"]))
     msg: dict = {"input": {"type": "input", "seq": 1, "t": 10.0, "axes": [0.1, -0.2],

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import threading
 import time
+from collections.abc import Set as AbstractSet
 from concurrent.futures import ThreadPoolExecutor
 
 import pytest
@@ -23,8 +24,9 @@ class FakeRuntime:
 
 
 class Factory:
-    def __init__(self, delay: float = 0.0, fail: set[str] = frozenset()) -> None:
-        self.delay, self.fail, self.built = delay, set(fail), []
+    def __init__(self, delay: float = 0.0, fail: AbstractSet[str] = frozenset()) -> None:
+        self.delay, self.fail = delay, set(fail)
+        self.built: list[FakeRuntime] = []
         self._lock = threading.Lock()
 
     def __call__(self, key: str) -> FakeRuntime:

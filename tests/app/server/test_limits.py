@@ -8,6 +8,7 @@ import json
 import re
 import socket
 import time
+from collections.abc import Sequence
 
 import httpx
 import pytest
@@ -34,7 +35,8 @@ def server(tmp_path_factory):
     s.stop()
 
 
-def first_answer(server: ServerProcess, head: bytes, body_parts: list[bytes] = (), timeout_s: float = 10.0) -> bytes:
+def first_answer(server: ServerProcess, head: bytes, body_parts: Sequence[bytes] = (),
+                 timeout_s: float = 10.0) -> bytes:
     """Send ``head`` and then ``body_parts`` on a raw connection (never the end of the body)
     and return the server's whole answer (head and body); b"" if it answers nothing in time."""
     with socket.create_connection(("127.0.0.1", server.port), timeout=timeout_s) as conn:

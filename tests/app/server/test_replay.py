@@ -11,6 +11,7 @@ import httpx
 import mujoco
 import numpy as np
 import pytest
+from websockets import Subprotocol
 from websockets.exceptions import ConnectionClosed
 from websockets.sync.client import connect
 
@@ -77,7 +78,7 @@ def state_where(ws, predicate, timeout_s: float = 10.0) -> dict:
 def view_poses(server, view: str, seconds: float) -> PoseTable:
     """The scene poses a viser client receives through the relay within ``seconds``."""
     table = PoseTable()
-    with connect(ws_base(server.url) + view.rstrip("/"), subprotocols=[SUBPROTOCOL], max_size=None,
+    with connect(ws_base(server.url) + view.rstrip("/"), subprotocols=[Subprotocol(SUBPROTOCOL)], max_size=None,
                  compression=None, open_timeout=30) as ws:
         end = time.monotonic() + seconds
         while (left := end - time.monotonic()) > 0:

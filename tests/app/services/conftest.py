@@ -46,16 +46,20 @@ def next_step(flow: Flow, where: Where, trial_id: int | None = None) -> Callable
     """The call that takes the session one step on from ``where``; ``trial_id``: the running
     trial, which a completed trial ends with a grab at 1 s and a pour at 2 s."""
     step, state = where.step, where.state
+    assert step is not None  # the session goes on
     if step.kind == "consent":
         return lambda db, p: flow.consent(db, p)
     if step.kind == "trial" and not state.running:
         return lambda db, p: flow.start_trial(db, p, step.id)
     if step.kind == "trial":
+        assert trial_id is not None  # a running trial
         return lambda db, p: flow.end_trial(db, p, trial_id, completed=True, resets=1, gripper_toggles=2,
                                             subtasks={"grab": 1.0, "pour": 2.0}, active_s=3.0,
                                             paused_s=0.5, waited_s=0.25)
     if step.kind == "questionnaire":
-        return lambda db, p: flow.submit(db, p, step.id, answers_of(step.instrument))
+        instrument = step.instrument
+        assert instrument is not None
+        return lambda db, p: flow.submit(db, p, step.id, answers_of(instrument))
     return lambda db, p: flow.finish(db, p)
 
 

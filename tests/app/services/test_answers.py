@@ -3,9 +3,13 @@ medians per condition, withdrawn participants left out."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import pytest
+from sqlalchemy.orm import Session
 
 from app import storage
+from app.db.models import Participant
 from app.services import answers
 from app.services.flow import Flow
 from app.startup import condition_plan, protocol_text
@@ -15,17 +19,23 @@ from tests.app.services.conftest import answers_of, next_step, run_step, where_n
 TLX_ITEMS = ("mental", "physical", "temporal", "performance", "effort", "frustration")
 
 
+def _submit(flow: Flow, step_id: str, answers: dict) -> Callable[[Session, Participant], object]:
+    """The call that submits ``answers`` at ``step_id``."""
+    return lambda db, p: flow.submit(db, p, step_id, answers)
+
+
 def answer_first_condition(database, flow, participant_id: int, tlx: list[int], likert: int) -> None:
     """Take the participant through the first condition's trials and answer its questionnaires."""
     while True:
         where, trial_id = where_now(database, flow, participant_id)
         step = where.step
+        assert step is not None  # the session goes on
         if step.kind == "questionnaire" and step.instrument == "nasa_tlx":
             given = dict(zip(TLX_ITEMS, tlx, strict=True))
-            run_step(database, participant_id, lambda db, p, s=step.id, a=given: flow.submit(db, p, s, a))
+            run_step(database, participant_id, _submit(flow, step.id, given))
         elif step.kind == "questionnaire":
             given = {item: likert for item in answers_of("likert")}
-            run_step(database, participant_id, lambda db, p, s=step.id, a=given: flow.submit(db, p, s, a))
+            run_step(database, participant_id, _submit(flow, step.id, given))
             return
         else:
             run_step(database, participant_id, next_step(flow, where, trial_id))

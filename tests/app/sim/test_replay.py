@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pytest
 
@@ -18,7 +20,7 @@ def world() -> World:
 def still_track(world: World, n: int = 120, **changes) -> ReplayTrack:
     """``n`` samples at 60 Hz of the start pose (arm, cup), with ``changes`` to the arrays."""
     cup_pos, cup_quat = world.body_pose("cup")
-    arrays = dict(t=np.arange(n) / 60.0, stick=np.zeros((n, 2)), buttons=np.zeros(n, np.int64),
+    arrays: dict[str, Any] = dict(t=np.arange(n) / 60.0, stick=np.zeros((n, 2)), buttons=np.zeros(n, np.int64),
                   flags=np.zeros(n, np.int64), q=np.tile(world.joint_positions(), (n, 1)),
                   ee_pos=np.tile(world.ee_pose()[0], (n, 1)), cup_pos=np.tile(cup_pos, (n, 1)),
                   cup_quat=np.tile(cup_quat, (n, 1)))

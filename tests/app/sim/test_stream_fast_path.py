@@ -33,7 +33,9 @@ async def _replay(port: int) -> PoseTable:
     async with websockets.connect(f"ws://127.0.0.1:{port}", subprotocols=[websockets.Subprotocol(SUBPROTOCOL)],
                                   max_size=None, compression=None) as ws:
         while True:
-            messages = decode_frame(await asyncio.wait_for(ws.recv(), 10))
+            frame = await asyncio.wait_for(ws.recv(), 10)
+            assert isinstance(frame, bytes)  # viser sends binary frames
+            messages = decode_frame(frame)
             table.add(messages, 0.0)
             if any(m.get("type") == "ReplayDoneMessage" for m in messages):
                 return table

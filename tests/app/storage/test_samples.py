@@ -23,7 +23,7 @@ def make_sample(i: int, *, as_numpy: bool = False) -> Sample:
                   q=seq([0.1 * k + i for k in range(7)]), qd_cmd=seq([-0.01 * k for k in range(7)]),
                   ee_pos=seq([0.4, 0.0, 0.3 + i * 1e-3]), ee_quat=seq([1.0, 0.0, 0.0, 0.0]),
                   cup_pos=seq([0.5, 0.1, 0.05]), cup_quat=seq([0.0, 1.0, 0.0, 0.0]),
-                  flags=np.int64(i % 2) if as_numpy else i % 2)
+                  flags=np.int64(i % 2) if as_numpy else i % 2)  # type: ignore[arg-type]  # a NumPy int on purpose
 
 
 def stored_count(database: Database, trial_id: int) -> int:
