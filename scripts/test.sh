@@ -9,4 +9,6 @@ bash scripts/browser-test-deps.sh
 if [ -d ../shared/menagerie ]; then export MENAGERIE_ROOT="${MENAGERIE_ROOT:-$(cd ../shared/menagerie && pwd)}"; fi
 # The linter first (pyproject.toml [tool.ruff]): seconds, and it fails before the hour of tests.
 .venv/bin/python -m ruff check .
+# The type checker (pyproject.toml [tool.mypy]): a minute or two, and a type error fails the run as a lint error does.
+.venv/bin/python -m mypy
 exec .venv/bin/python -m pytest -q "$@"
