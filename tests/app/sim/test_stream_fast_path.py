@@ -33,7 +33,9 @@ async def _replay(port: int) -> PoseTable:
     async with websockets.connect(f"ws://127.0.0.1:{port}", subprotocols=[websockets.Subprotocol(SUBPROTOCOL)],
                                   max_size=None, compression=None) as ws:
         while True:
-            messages = decode_frame(await asyncio.wait_for(ws.recv(), 10))
+            frame = await asyncio.wait_for(ws.recv(), 10)
+            assert isinstance(frame, bytes)  # viser sends binary frames
+            messages = decode_frame(frame)
             table.add(messages, 0.0)
             if any(m.get("type") == "ReplayDoneMessage" for m in messages):
                 return table
@@ -71,10 +73,10 @@ def test_a_handle_without_the_expected_state_falls_back_to_the_setters():
     try:
         writer = PoseWriter(server)
         assert writer.fast
-        writer.check(Plain())  # type: ignore[arg-type]
+        writer.check(Plain())
         assert not writer.fast
         plain = Plain()
-        writer.position(plain, np.array([1.0, 2.0, 3.0]))  # type: ignore[arg-type]
+        writer.position(plain, np.array([1.0, 2.0, 3.0]))
         np.testing.assert_allclose(plain.position, [1.0, 2.0, 3.0])
     finally:
         server.stop()
