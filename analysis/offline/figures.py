@@ -33,7 +33,7 @@ def plot_linearity(results: dict, out: str | Path, study_maps: dict | None = Non
     panels = {**results, **({"study maps": study_maps} if study_maps else {})}
     fig, axes = _axes(len(panels))
     for ax, (task, per_variant) in zip(axes, panels.items()):
-        latent, drawn = False, []
+        latent, drawn = False, list[str]()
         for i, (v, c) in enumerate(per_variant.items()):
             latent = "latent_norms" in c
             x = np.asarray(c["latent_norms"] if latent else c["stick_norms"])

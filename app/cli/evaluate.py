@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -16,6 +17,9 @@ from app.cli.common import (
     variant_list,
     write_json,
 )
+
+if TYPE_CHECKING:
+    from models.evaluation.linearity import Axis
 
 ALL_VARIANTS = "scl,ae,ae_loss,noah,noah_loss"
 LATENT_NORMS = [float(r) for r in np.round(np.geomspace(1e-3, 10.0, 17), 6)]  # 4 per decade
@@ -139,7 +143,7 @@ def run_linearity(args: argparse.Namespace) -> int:
     return 0
 
 
-def _linearity_of(maps: list, test: tuple[np.ndarray, np.ndarray], norms: np.ndarray, axis: str) -> dict:
+def _linearity_of(maps: list, test: tuple[np.ndarray, np.ndarray], norms: np.ndarray, axis: Axis) -> dict:
     """One variant's seeds on one task's test split: the curve over seeds, and where its
     data latents lie (each seed's median and 95th percentile, averaged over seeds)."""
     from models.evaluation.linearity import across_seeds, data_latent_norms, linearity_curve
@@ -150,7 +154,7 @@ def _linearity_of(maps: list, test: tuple[np.ndarray, np.ndarray], norms: np.nda
     return out
 
 
-def _study_map_linearity(folder: str, norms: np.ndarray, axis: str) -> dict:
+def _study_map_linearity(folder: str, norms: np.ndarray, axis: Axis) -> dict:
     """A saved map on the test split of the demonstrations its map.json names (a path as
     recorded, else beside the map's folder), prepared as it was trained."""
     from analysis.offline.grid import load_tasks

@@ -4,6 +4,7 @@ tests/app/conftest.py (SQLite file and PostgreSQL), and a walk through its proto
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import TypeVar
 
 import pytest
 from sqlalchemy import event, text
@@ -18,6 +19,8 @@ from study_protocol import get_instrument, parse_protocol
 
 #: the tables a protocol step writes (the samples are the live loop's, not a step's)
 STEP_TABLES = ("participants", "condition_runs", "trials", "events", "questionnaire_responses")
+
+T = TypeVar("T")
 
 
 @pytest.fixture
@@ -71,7 +74,7 @@ def where_now(database: Database, flow: Flow, participant_id: int) -> tuple[Wher
             None if running is None else running.id
 
 
-def run_step(database: Database, participant_id: int, call: Callable[[Session, Participant], object]) -> object:
+def run_step(database: Database, participant_id: int, call: Callable[[Session, Participant], T]) -> T:
     """``call`` in a session of its own, as a request has."""
     with database.session() as s:
         return call(s, storage.get_participant(s, participant_id=participant_id))

@@ -34,11 +34,14 @@ def hub(database, tmp_path):
 def start_first_trial(database, hub: LiveHub, participant_id: int) -> tuple[str, int]:
     """Consent, then the first trial through the hub: its step id and stored trial id."""
     where = run_step(database, participant_id, hub.flow.consent)
+    assert where.step is not None
     step_id = where.step.id
     started = run_step(database, participant_id, lambda db, p: hub.start_trial(db, p, step_id))
     assert started.state.running and started.state.step == step_id
     with database.session() as s:
-        return step_id, storage.running_trial(s, participant_id=participant_id).id
+        trial = storage.running_trial(s, participant_id=participant_id)
+        assert trial is not None
+        return step_id, trial.id
 
 
 def stored_kinds(database, participant_id: int) -> list[str]:
