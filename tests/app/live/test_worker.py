@@ -59,8 +59,10 @@ def test_a_worker_that_drives_a_map_never_loads_torch(worker):
     log = worker.test_log
     log.clear()
     worker.start_trial(14, 0.5, Condition.action_map_at(MAP)).result(10)
-    with StickFeeder(worker.open_input(), lambda t: (0.5, 0.5)):
+    channel = worker.open_input()
+    with StickFeeder(channel, lambda t: (0.5, 0.5)):
         assert log.wait_summary(timeout=10).reason == "completed"
+    channel.close()  # the page is gone: the stick is centred for the module's next trial
     mapped = {line.split()[-1] for line in open(f"/proc/{worker.pid}/maps") if "/" in line}
     assert any("mujoco" in path for path in mapped)  # the check reads the worker's libraries
     assert not [path for path in mapped if "torch" in path.lower()]
