@@ -66,8 +66,8 @@ def test_noah_loss_skips_the_mirrored_decode_without_changing_loss_or_gradients(
     loss and every gradient match the three-decode form."""
     import torch
 
-    from models.torch_ops import init_params
     from models.registry import make_variant
+    from models.torch_ops import init_params
     from models.training import loss_terms
 
     variant = make_variant("noah_loss", 7, 2, 7)
@@ -90,8 +90,8 @@ def test_flat_parameters_collect_every_gradient_and_one_adam_step_updates_them_a
     must reach every named parameter, as with per-parameter Adam."""
     import torch
 
-    from models.torch_ops import init_params
     from models.registry import make_variant
+    from models.torch_ops import init_params
     from models.training import _flat_leaves, loss_terms
 
     variant = make_variant("ae_loss", 7, 2, 7)
@@ -124,8 +124,8 @@ def test_the_hand_written_autoencoder_step_matches_autograd(variant_id):
     import torch
 
     from models.autoencoder_step import AutoencoderStep
-    from models.torch_ops import init_params
     from models.registry import make_variant
+    from models.torch_ops import init_params
     from models.training import _flat_leaves, loss_terms
 
     variant = make_variant(variant_id, 7, 2, 7)
@@ -145,8 +145,8 @@ def test_the_hand_written_autoencoder_step_matches_autograd(variant_id):
 
 def test_the_hand_written_step_refuses_other_variants():
     from models.autoencoder_step import AutoencoderStep
-    from models.torch_ops import init_params
     from models.registry import make_variant
+    from models.torch_ops import init_params
 
     variant = make_variant("noah", 7, 2, 7)
     with pytest.raises(ValueError, match="covers AE and AE \\(Loss\\), not NOAH"):
