@@ -28,6 +28,13 @@ class RunningTrial:
     enrolled: dict
     page: Page
     lab: BrowserContext
+    participant: BrowserContext
+
+    def close(self) -> None:
+        """The pages first, then the server (it then shuts down with no page connected)."""
+        self.participant.close()
+        self.lab.close()
+        self.server.stop()
 
 
 @pytest.fixture
@@ -35,13 +42,13 @@ def running_trial(browser, tmp_path):
     protocol = str(protocol_file(tmp_path, 60.0, page_needs=("input",)))
     server = ServerProcess(f"sqlite:///{tmp_path / 'study.db'}", tmp_path, protocol=protocol).start()
     participant, lab = participant_context(browser), admin_context(browser, server)
+    trial = RunningTrial(server, {}, None, lab, participant)  # enrolled and page set below
     try:
-        enrolled = enrol(server)
-        yield RunningTrial(server, enrolled, open_first_trial(participant, enrolled["link"]), lab)
+        trial.enrolled = enrol(server)
+        trial.page = open_first_trial(participant, trial.enrolled["link"])
+        yield trial
     finally:
-        participant.close()
-        lab.close()
-        server.stop()
+        trial.close()  # again if the test did: closing twice does nothing
 
 
 def test_the_experimenter_closes_a_participants_session_and_the_recording_session(running_trial, artifacts):
@@ -67,7 +74,7 @@ def test_the_experimenter_closes_a_participants_session_and_the_recording_sessio
     dashboard.wait_for_selector("#open-session", state="visible")  # the page starts afresh
     assert dashboard.locator("#session").is_hidden()
     assert server.admin().get("/api/admin/demos").json()["session"] is None
-    server.stop()
+    running_trial.close()  # what the server stored is read once it stopped
 
     db = Database(server.database_url)
     try:
