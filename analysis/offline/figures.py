@@ -74,7 +74,7 @@ def plot_simteleop(results: dict, out: str | Path) -> Path:
     fig, axes = _axes(len(results))
     for ax, (task, per_variant) in zip(axes, results.items()):
         for i, (v, r) in enumerate(per_variant.items()):
-            color = f"C{i}"
+            color = f"C{VARIANTS.index(v)}" if v in VARIANTS else f"C{i}"  # one colour per variant
             ax.plot(r["stick_norms"], r["nonlinear"]["distance_mean"], "-o", ms=3, color=color, label=_label(v))
             ax.plot(r["stick_norms"], r["linearised"]["distance_mean"], "--", color=color)
             best = r["nonlinear"].get("best")
@@ -95,12 +95,17 @@ def plot_regression(table: dict, out: str | Path) -> Path:
     and its mean ± std (large marker, error bar); filled: the best or not significantly
     worse (Tukey HSD), hollow: significantly worse. table: :func:`analysis.offline.regression.regression_table`."""
     tasks = list(table)
-    variants = list(next(iter(table.values())))
+    variants = list(dict.fromkeys(v for row in table.values() for v in row))  # a joined grid may lack cells
     step = 0.8 / len(variants)
     fig, ax = plt.subplots(figsize=(max(6.0, 1.6 * len(tasks) + 2.0), 4.0))
+    def color_of(i: int, v: str) -> str:
+        return f"C{VARIANTS.index(v)}" if v in VARIANTS else f"C{i}"
+
     for i, v in enumerate(variants):
-        color = f"C{i}"
+        color = color_of(i, v)
         for t, task in enumerate(tasks):
+            if v not in table[task]:
+                continue
             cell = table[task][v]
             x = t - 0.4 + step * (i + 0.5)
             worse = cell["significant_vs_best"] is True
@@ -115,7 +120,7 @@ def plot_regression(table: dict, out: str | Path) -> Path:
     ax.set_title("mean ± std over seeds, dots: seeds; hollow: significantly worse than the task's best "
                  "(Tukey HSD, p < 0.05)", fontsize=8)
     ax.grid(axis="y", alpha=0.3)
-    handles = [Line2D([], [], marker="o", ls="", ms=7, color=f"C{i}", label=_label(v))
+    handles = [Line2D([], [], marker="o", ls="", ms=7, color=color_of(i, v), label=_label(v))
                for i, v in enumerate(variants)]
     ax.legend(handles=handles, fontsize=8, ncol=len(variants), loc="lower center", bbox_to_anchor=(0.5, 1.07),
               frameon=False)

@@ -19,9 +19,15 @@ def regression_table(grid: Grid) -> dict:
     ``significant_vs_best`` is True when Tukey's HSD across the task's variants puts
     the variant's log10 MSE apart from the best (lowest mean) one at p < 0.05; the best
     itself is False; None when fewer than two seeds leave nothing to test."""
+    return table_of_logs({task: {v: [math.log10(m.test_mse) for m in ms] for v, ms in per_variant.items()}
+                          for task, per_variant in grid.items()})
+
+
+def table_of_logs(logs_by_task: dict[str, dict[str, list[float]]]) -> dict:
+    """:func:`regression_table` from each seed's log10 test MSE, ``{task: {variant: [...]}}``
+    (as a table's ``log10_mse_per_seed`` keeps them): how parts of a grid are joined."""
     out: dict = {}
-    for task, per_variant in grid.items():
-        logs = {v: [math.log10(m.test_mse) for m in ms] for v, ms in per_variant.items()}
+    for task, logs in logs_by_task.items():
         names = list(logs)
         best = min(names, key=lambda v: np.mean(logs[v]))
         testable = len(names) > 1 and all(len(x) > 1 for x in logs.values())
@@ -43,12 +49,15 @@ def regression_table(grid: Grid) -> dict:
 def markdown_table(table: dict, units: str = "normalised velocity units") -> str:
     """Table I's shape: a row per task, a column per variant, ``mean ± std`` of log10 MSE.
     Bold: the best, and every variant not significantly worse than it (Tukey HSD, p < 0.05)."""
-    variants = list(next(iter(table.values())))
+    variants = list(dict.fromkeys(v for row in table.values() for v in row))  # a joined grid may lack cells
     names = [make_variant(v, 1, 2, 1).display_name or v for v in variants]
     lines = ["| Task | " + " | ".join(names) + " |", "|---|" + "---|" * len(variants)]
     for task, row in table.items():
         cells = []
         for v in variants:
+            if v not in row:
+                cells.append("not run")
+                continue
             r = row[v]
             cell = f"{r['log10_mse_mean']:.2f} ± {r['log10_mse_std']:.2f}"
             cells.append(f"**{cell}**" if r["best"] or r["significant_vs_best"] is False else cell)

@@ -78,6 +78,15 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     sim.add_argument("--plot", metavar="PNG", default="simteleop.png", help="plot file (default simteleop.png)")
     sim.set_defaults(run=run_simteleop)
 
+    merge = esub.add_parser("merge", help="join the --json parts of a grid run in pieces into one "
+                                          "Table I, Fig. 4 and Fig. 5")
+    merge.add_argument("parts", nargs="+", metavar="PART",
+                       help="--json files of eval regression, linearity and simteleop runs (each kind is "
+                            "joined with its own; e.g. docs/results/paper-way/parts/*.json)")
+    merge.add_argument("--out", required=True, metavar="DIR",
+                       help="folder for regression.{json,md,png}, linearity.{json,png}, simteleop.{json,png}")
+    merge.set_defaults(run=run_merge)
+
 
 def _grid(args: argparse.Namespace):
     from analysis.offline.grid import load_tasks, train_grid
@@ -198,4 +207,32 @@ def run_simteleop(args: argparse.Namespace) -> int:
     write_json(args.json, {"config": {**_config(args, splits), "actions": args.actions,
                                       "sampling": args.sampling, "trajectories": args.trajectories},
                            "plot": str(plot), "tasks": results})
+    return 0
+
+
+def run_merge(args: argparse.Namespace) -> int:
+    from analysis.offline.figures import plot_linearity, plot_regression, plot_simteleop
+    from analysis.offline.merge import merge_parts, regression_of
+    from analysis.offline.regression import markdown_table
+
+    merged = merge_parts(args.parts)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    for kind, m in merged.items():
+        cells = sum(len(per) for per in m.tasks.values())
+        print(f"{kind}: {cells} task x variant cells from {len(m.files)} parts")
+        result: dict[str, object] = {"config": {**m.config, "tasks": list(m.tasks), "parts": m.files}}
+        if kind == "regression":
+            table = regression_of(m)
+            md = markdown_table(table, units=str(m.config.get("mse_units", "")))
+            print(md)
+            (out / "regression.md").write_text(md + "\n")
+            result |= {"tasks": table, "plot": str(plot_regression(table, out / "regression.png"))}
+        elif kind == "linearity":
+            result |= {"tasks": m.tasks, "study_maps": m.study_maps,
+                       "plot": str(plot_linearity(m.tasks, out / "linearity.png", study_maps=m.study_maps))}
+        else:
+            result |= {"tasks": m.tasks, "plot": str(plot_simteleop(m.tasks, out / "simteleop.png"))}
+        write_json(out / f"{kind}.json", result)
+        print(f"{kind}: {out / (kind + '.json')}, plot {result['plot']}")
     return 0

@@ -1,0 +1,28 @@
+#!/usr/bin/env bash
+# The paper's offline experiments the paper's way (no normalisation, positions in metres,
+# 5 seeds x 1000 epochs), one task and variant per part. Each part's Table I, Fig. 4 and
+# Fig. 5 results are written to docs/results/paper-way/parts/ and a finished part is
+# skipped, so the grid runs over several sittings; `teleop-study eval merge` assembles them.
+#   TASKS="bottle2shelf openbox" VARIANTS="scl ae" MAPS=DIR bash scripts/paper-way-grid.sh
+set -euo pipefail
+cd "$(dirname "$0")/.."
+DATA=${DATA:-../shared/data/robottasks9}
+MAPS=${MAPS:?set MAPS to a folder for the trained maps (kept between parts)}
+TASKS=${TASKS:-bottle2shelf openbox platestandingtolying pouring scoop}
+VARIANTS=${VARIANTS:-scl ae ae_loss noah noah_loss}
+PARTS=docs/results/paper-way/parts
+mkdir -p "$PARTS" "$MAPS"
+PAPER_WAY=(--normalise none --position-scale 0.01 --maps "$MAPS")
+for task in $TASKS; do
+  for variant in $VARIANTS; do
+    part="$PARTS/$task.$variant"
+    [ -f "$part.simteleop.json" ] && { echo "done already: $task $variant"; continue; }
+    echo "== $task $variant: $(date -u +%FT%TZ)"
+    .venv/bin/teleop-study eval regression --data "$DATA" --tasks "$task" --variants "$variant" \
+      "${PAPER_WAY[@]}" --json "$part.regression.json"
+    .venv/bin/teleop-study eval linearity --data "$DATA" --tasks "$task" --variants "$variant" \
+      "${PAPER_WAY[@]}" --plot "$MAPS/linearity.$task.$variant.png" --json "$part.linearity.json"
+    .venv/bin/teleop-study eval simteleop --data "$DATA" --tasks "$task" --variants "$variant" \
+      "${PAPER_WAY[@]}" --plot "$MAPS/simteleop.$task.$variant.png" --json "$part.simteleop.json"
+  done
+done
