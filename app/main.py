@@ -27,6 +27,7 @@ from app.config import Settings, load_settings
 from app.context import ServerContext
 from app.db import Database
 from app.db.migrate import upgrade
+from app.db.start_lock import start_lock
 from app.live.heap import freeze_long_lived
 from app.services.abandoned import AbandonPolicy
 from app.services.conditions import StudyConditions
@@ -59,9 +60,10 @@ def build_context(settings: Settings) -> ServerContext:
     migrate_when_reachable(settings.database_url, settings.database_wait_s)
     db = Database(settings.database_url, statement_timeout_s=settings.database_statement_timeout_s)
     flow = Flow()
-    recover(db, flow)
-    ensure_admin_account(db, settings)
-    study_id = ensure_default_study(db, settings)
+    with start_lock(db.engine):  # another server starting on this database waits, and then finds it done
+        recover(db, flow)
+        ensure_admin_account(db, settings)
+        study_id = ensure_default_study(db, settings)
     conditions = StudyConditions(settings.map_root)
     with db.session() as s:
         conditions.check(flow.protocols.get(s, study_id))

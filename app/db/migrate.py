@@ -19,6 +19,7 @@ from sqlalchemy.exc import OperationalError
 
 from app.db.engine import make_engine, normalise_url
 from app.db.errors import MigrationError, first_line
+from app.db.start_lock import start_lock
 
 #: the folder of env.py and versions/
 MIGRATIONS_DIR = Path(__file__).resolve().parent.parent / "migrations"
@@ -63,7 +64,7 @@ def upgrade(url: str | URL, revision: str = "head") -> None:
     config = alembic_config(url)
     engine = make_engine(config.attributes["url"])
     try:
-        with engine.begin() as connection:
+        with start_lock(engine), engine.begin() as connection:  # one server migrates at a time
             config.attributes["connection"] = connection
             command.upgrade(config, revision)
     except OperationalError as exc:

@@ -5,13 +5,17 @@ module carries an allowed step out and records it: every transition is a
 ``session`` event (action and step), so the state is rebuilt by replaying them
 (:func:`study_protocol.replay`) after a restart, and the trials, answers and
 condition runs are written through ``app.storage``, in the same transaction as
-that event. Each participant has a lock, so a double click, two tabs or the
-trial's end racing a request cannot apply two transitions at once.
+that event. Each step holds the participant's row in the database
+(:func:`app.storage.lock_participant`) until it commits, so a double click, two tabs,
+the trial's end racing a request, or two server processes on one PostgreSQL cannot
+apply two transitions at once.
 """
 
 from __future__ import annotations
 
 import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from datetime import UTC, datetime
 
@@ -87,24 +91,21 @@ def plan_of(protocol: Protocol, participant: Participant) -> SessionPlan:
     return build_plan(protocol, assignment)
 
 
-class ParticipantLocks:
-    """One re-entrant lock per participant id."""
-
-    def __init__(self) -> None:
-        self._locks: dict[int, threading.RLock] = {}
-        self._guard = threading.Lock()
-
-    def __call__(self, participant_id: int) -> threading.RLock:
-        with self._guard:
-            return self._locks.setdefault(participant_id, threading.RLock())
+@contextmanager
+def one_step(db: Session, participant: Participant) -> Iterator[None]:
+    """One protocol step of ``participant``: a transaction that holds their row from its
+    start to its commit, so their steps happen one at a time wherever they are taken.
+    Steps nest (the inner one joins the outer). ``participant`` is refreshed."""
+    with storage.transaction(db):
+        storage.lock_participant(db, participant=participant)
+        yield
 
 
 class Flow:
-    """Transitions of participants' sessions; stateless apart from caches and locks."""
+    """Transitions of participants' sessions; stateless apart from the protocols' cache."""
 
     def __init__(self, protocols: ProtocolCache | None = None) -> None:
         self.protocols = protocols or ProtocolCache()
-        self.lock = ParticipantLocks()
 
     # --- reading --------------------------------------------------------------------------
     def where(self, db: Session, participant: Participant) -> Where:
@@ -143,7 +144,7 @@ class Flow:
         return where.plan.index(step_id) < where.plan.index(where.state.step)
 
     def consent(self, db: Session, participant: Participant) -> Where:
-        with self.lock(participant.id), storage.transaction(db):
+        with one_step(db, participant):
             where = self.where(db, participant)
             if self._passed(where, "consent"):
                 return where
@@ -163,7 +164,7 @@ class Flow:
     def start_trial(self, db: Session, participant: Participant, step_id: str) -> StartedTrial:
         """Start the current trial step: the new state and the stored trial's id. A retry
         while that trial runs starts nothing and returns it with ``new`` False."""
-        with self.lock(participant.id), storage.transaction(db):
+        with one_step(db, participant):
             where = self.where(db, participant)
             step = self.trial_step(where, step_id)  # refuse before writing anything
             assert step.condition_id is not None and step.trial_index is not None and step.trial_kind is not None
@@ -187,7 +188,7 @@ class Flow:
         """Store a trial's end: ``completed`` moves on, otherwise (aborted) the trial repeats.
         active_s, paused_s, waited_s: the live clock's times [s] (None: not measured, as
         for a trial that never ran; the duration is then the wall time)."""
-        with self.lock(participant.id), storage.transaction(db):
+        with one_step(db, participant):
             where = self.where(db, participant)
             trial = storage.get_trial(db, trial_id=trial_id)
             if trial.status is not storage.TrialStatus.running:
@@ -207,7 +208,7 @@ class Flow:
     def submit(self, db: Session, participant: Participant, step_id: str, answers: dict) -> Where:
         """Validate and store the answers of the current questionnaire step. The same answers
         again (a retry) are a no-op; other answers to a step already passed are refused."""
-        with self.lock(participant.id), storage.transaction(db):
+        with one_step(db, participant):
             where = self.where(db, participant)
             if self._passed(where, step_id) and where.plan.step(step_id).kind == "questionnaire":
                 step = where.plan.step(step_id)
@@ -236,7 +237,7 @@ class Flow:
             storage.finish_condition(db, condition_run_id=run.id)
 
     def finish(self, db: Session, participant: Participant) -> Where:
-        with self.lock(participant.id), storage.transaction(db):
+        with one_step(db, participant):
             where = self.where(db, participant)
             if where.state.status == "complete":
                 return where
@@ -247,7 +248,7 @@ class Flow:
 
     def withdraw(self, db: Session, participant: Participant, reason: str | None = None,
                  by: str | None = None) -> Where:
-        with self.lock(participant.id), storage.transaction(db):
+        with one_step(db, participant):
             where = self.where(db, participant)
             if where.state.status != "withdrawn":
                 where = self.record(db, participant, where, "withdraw", None)

@@ -19,7 +19,7 @@ from sqlalchemy.orm import Session
 
 from app import storage
 from app.db.models import Participant
-from app.services.flow import Flow, Where
+from app.services.flow import Flow, Where, one_step
 
 log = logging.getLogger(__name__)
 
@@ -31,7 +31,7 @@ def recover(db: Session, flow: Flow) -> list[int]:
         trials = storage.mark_interrupted_trials(db)
         for trial in trials:
             participant = trial.condition_run.participant
-            with flow.lock(participant.id):
+            with one_step(db, participant):
                 where = flow.where(db, participant)
                 if where.state.running and where.state.step == trial.step_id:
                     flow.record(db, participant, where, "interrupt_trial", trial.step_id, trial.id)
@@ -49,7 +49,7 @@ def repair_sessions(db: Session, flow: Flow) -> list[str]:
     for study in storage.list_studies(db):
         for participant in storage.list_participants(db, study_id=study.id):
             try:
-                with flow.lock(participant.id), storage.transaction(db):
+                with one_step(db, participant):
                     notes = repair_participant(db, flow, participant)
             except Exception:  # noqa: BLE001 - the others are repaired anyway
                 log.exception("could not check the session of participant %s", participant.code)

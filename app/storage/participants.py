@@ -5,15 +5,15 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from datetime import datetime
-from typing import Any
+from typing import Any, cast
 
-from sqlalchemy import func, select
+from sqlalchemy import CursorResult, func, select, update
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
 from app.db.enums import ParticipantStatus, TrialStatus
 from app.db.models import Assignment, ConditionRun, Participant, Study, Trial
-from app.storage._common import aware, committing, get_or_raise, require_enum, require_text
+from app.storage._common import aware, committing, get_or_raise, in_transaction, require_enum, require_text
 from app.storage.errors import (
     ConflictError,
     InvalidTokenError,
@@ -158,6 +158,33 @@ def list_participants(session: Session, *, study_id: int) -> list[Participant]:
     """The participants of a study in enrolment order."""
     return list(session.scalars(select(Participant).where(Participant.study_id == study_id)
                                 .order_by(Participant.enrolment_index)))
+
+
+def lock_participant(session: Session, *, participant: Participant) -> Participant:
+    """Hold the participant's row until the caller's :func:`~app.storage.transaction` ends,
+    so that one of their protocol steps at a time reads and changes their session, across
+    threads, processes and machines on one database. Returns the participant as stored now.
+
+    PostgreSQL locks the row (``SELECT ... FOR UPDATE``): another step of the same
+    participant waits for this transaction's end, other participants do not wait.
+    SQLite locks by database: a no-op write of the row (its status to itself; not its
+    key, which would make SQLite check the rows that refer to it) takes the file's write lock
+    (a ``SELECT`` would take none), which its other writers wait for (the busy timeout).
+    """
+    if not in_transaction(session):
+        raise RuntimeError("lock_participant must run inside storage.transaction(session): the lock "
+                           "ends with the transaction")
+    mine = Participant.id == participant.id
+    if session.get_bind().dialect.name == "postgresql":
+        rows = len(session.scalars(select(Participant.id).where(mine).with_for_update()).all())
+    else:
+        written = session.execute(update(Participant).where(mine).values(status=Participant.status)
+                                  .execution_options(synchronize_session=False))
+        rows = cast(CursorResult, written).rowcount
+    if rows != 1:
+        raise NotFoundError(f"no participant with id {participant.id}")
+    session.refresh(participant)  # what another step committed while this one waited
+    return participant
 
 
 def rotate_token(session: Session, *, participant_id: int) -> str:

@@ -62,6 +62,7 @@ def test_a_failure_at_any_write_or_the_commit_of_any_step_leaves_it_undone(datab
                 assert where_now(database, flow, participant_id)[0] == where
                 continue
             assert not write_fault.fired
+            write_fault.disarm()  # (a retry's no-op write of the lock on SQLite must not meet it)
             break
         assert nth - 1 >= 2, f"{step_name(where)} has {nth - 1} writes; every step has its row and its event"
 
