@@ -27,12 +27,14 @@ from app.config import Settings, load_settings
 from app.context import ServerContext
 from app.db import Database
 from app.db.migrate import upgrade
+from app.db.server_presence import ServerPresence
 from app.db.start_lock import start_lock
 from app.live.heap import freeze_long_lived
 from app.services.abandoned import AbandonPolicy
 from app.services.conditions import StudyConditions
 from app.services.demos import DemoStore
 from app.services.flow import Flow
+from app.services.left_behind import LeftBehindSweep
 from app.services.live import LiveHub
 from app.startup import ensure_admin_account, ensure_default_study, recover
 from app.storage.errors import MigrationError
@@ -59,9 +61,11 @@ def build_context(settings: Settings) -> ServerContext:
     """Everything the server holds, ready to serve."""
     migrate_when_reachable(settings.database_url, settings.database_wait_s)
     db = Database(settings.database_url, statement_timeout_s=settings.database_statement_timeout_s)
-    flow = Flow()
+    presence = ServerPresence(db.engine)
+    flow = Flow(server_id=presence.id)
     with start_lock(db.engine):  # another server starting on this database waits, and then finds it done
-        recover(db, flow)
+        presence.hold()
+        recover(db, flow, presence.alive)  # other servers' running trials go on
         ensure_admin_account(db, settings)
         study_id = ensure_default_study(db, settings)
     conditions = StudyConditions(settings.map_root)
@@ -73,7 +77,8 @@ def build_context(settings: Settings) -> ServerContext:
                                       abandon=AbandonPolicy(settings.live_idle_close_s, settings.live_away_close_s),
                                       view_origin=settings.view_origin),
                          study_id=study_id,
-                         demo_store=DemoStore(settings.data_dir / "demos"))
+                         demo_store=DemoStore(settings.data_dir / "demos"),
+                         presence=presence, sweep=LeftBehindSweep(db, flow, presence).start())
 
 
 def create_app(settings: Settings | None = None) -> FastAPI:
@@ -88,7 +93,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             yield
         finally:
             ctx.replays.close_all()
+            ctx.sweep.close()
             ctx.live.close()
+            ctx.presence.release()  # after the live sessions: their trials have ended
             ctx.db.dispose()
 
     # /docs and /redoc load Swagger UI and ReDoc from the installed fastapi-offline package,

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import secrets
 import sys
+from collections.abc import Callable
 
 from sqlalchemy import select
 
@@ -49,8 +50,9 @@ def ensure_default_study(db: Database, settings: Settings) -> int:
         return storage.create_study(s, name=DEFAULT_STUDY, protocol_name=name, protocol_yaml=text).id
 
 
-def recover(db: Database, flow: Flow) -> list[int]:
-    """Trials a killed server left running become interrupted (their samples stay), and
-    half-written sessions are repaired (:mod:`app.services.repair`)."""
+def recover(db: Database, flow: Flow, server_alive: Callable[[str | None], bool] | None = None) -> list[int]:
+    """Trials a stopped server left running become interrupted (their samples stay), and
+    half-written sessions are repaired (:mod:`app.services.repair`). server_alive: which
+    servers still run (None: none but this one, which has started no trial yet)."""
     with db.session() as s:
-        return repair.recover(s, flow)
+        return repair.recover(s, flow, server_alive)

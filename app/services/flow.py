@@ -104,8 +104,11 @@ def one_step(db: Session, participant: Participant) -> Iterator[None]:
 class Flow:
     """Transitions of participants' sessions; stateless apart from the protocols' cache."""
 
-    def __init__(self, protocols: ProtocolCache | None = None) -> None:
+    def __init__(self, protocols: ProtocolCache | None = None, server_id: str | None = None) -> None:
+        """server_id: this server's (``app.db.server_presence``), recorded with each trial it
+        starts, so that other servers on the database leave its running trials alone."""
         self.protocols = protocols or ProtocolCache()
+        self.server_id = server_id
 
     # --- reading --------------------------------------------------------------------------
     def where(self, db: Session, participant: Participant) -> Where:
@@ -177,7 +180,8 @@ class Flow:
             if run.started_at is None:
                 storage.start_condition(db, condition_run_id=run.id)
             trial = storage.start_trial(db, condition_run_id=run.id, step_id=step_id,
-                                        trial_index=step.trial_index, kind=step.trial_kind)
+                                        trial_index=step.trial_index, kind=step.trial_kind,
+                                        server_id=self.server_id)
             out = self.record(db, participant, where, "start_trial", step_id, trial.id)
             return StartedTrial(out, trial.id, new=True)
 

@@ -14,6 +14,7 @@ data prove, and the participant's status is made to agree with the session.
 from __future__ import annotations
 
 import logging
+from collections.abc import Callable
 
 from sqlalchemy.orm import Session
 
@@ -24,18 +25,28 @@ from app.services.flow import Flow, Where, one_step
 log = logging.getLogger(__name__)
 
 
-def recover(db: Session, flow: Flow) -> list[int]:
+def recover(db: Session, flow: Flow, server_alive: Callable[[str | None], bool] | None = None) -> list[int]:
     """Interrupt the trials left running, then repair every session (:func:`repair_sessions`).
-    Returns the interrupted trials' ids."""
+    Returns the interrupted trials' ids. server_alive: as for :func:`interrupt_left_behind`."""
+    interrupted = interrupt_left_behind(db, flow, server_alive)
+    repair_sessions(db, flow)
+    return interrupted
+
+
+def interrupt_left_behind(db: Session, flow: Flow, server_alive: Callable[[str | None], bool] | None = None,
+                          reason: str = "server restart") -> list[int]:
+    """Interrupt the running trials whose server has stopped, each recorded as its session's
+    ``interrupt_trial`` (offered again as the next attempt); returns their ids.
+    server_alive: whether a trial's server still runs (``ServerPresence.alive``; None: every
+    running trial is left behind, as for the only server of a database)."""
     with storage.transaction(db):
-        trials = storage.mark_interrupted_trials(db)
+        trials = storage.mark_interrupted_trials(db, reason=reason, server_alive=server_alive)
         for trial in trials:
             participant = trial.condition_run.participant
             with one_step(db, participant):
                 where = flow.where(db, participant)
                 if where.state.running and where.state.step == trial.step_id:
                     flow.record(db, participant, where, "interrupt_trial", trial.step_id, trial.id)
-    repair_sessions(db, flow)
     return [t.id for t in trials]
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from datetime import datetime
 
 from sqlalchemy import func, select
@@ -31,8 +32,12 @@ def get_trial(session: Session, *, trial_id: int) -> Trial:
 
 
 def start_trial(session: Session, *, condition_run_id: int, step_id: str, trial_index: int,
-                kind: TrialKind | str, started_at: datetime | None = None) -> Trial:
+                kind: TrialKind | str, started_at: datetime | None = None,
+                server_id: str | None = None) -> Trial:
     """Start a trial of protocol step ``step_id`` (e.g. ``c2.trial1``) in a condition run.
+
+    server_id: the server that runs it (``app.db.server_presence``; None: unknown, so any
+    server's start-up takes it for left behind).
 
     trial_index: the trial's number within its condition (the export's trial_index).
     The attempt number counts earlier trials of the same step (a repeat after an
@@ -55,7 +60,7 @@ def start_trial(session: Session, *, condition_run_id: int, step_id: str, trial_
         Trial.condition_run_id == condition_run_id, Trial.step_id == step_id)) or 0
     trial = Trial(condition_run_id=condition_run_id, step_id=step_id, trial_index=trial_index,
                   kind=kind, attempt=earlier + 1, started_at=aware(started_at, "start time"),
-                  status=TrialStatus.running)
+                  status=TrialStatus.running, server_id=server_id)
     with committing(session, conflict=f"step {step_id!r} was started concurrently"):
         session.add(trial)
     return trial
@@ -115,17 +120,20 @@ def finish_trial(
     return trial
 
 
-def mark_interrupted_trials(session: Session, *, at: datetime | None = None,
-                            reason: str = "server restart") -> list[Trial]:
-    """Mark every ``running`` trial ``interrupted`` (at server start); returns them.
+def mark_interrupted_trials(session: Session, *, at: datetime | None = None, reason: str = "server restart",
+                            server_alive: Callable[[str | None], bool] | None = None) -> list[Trial]:
+    """Mark the ``running`` trials whose server has stopped ``interrupted``; returns them.
 
     A trial left running by a process that stopped cannot continue: its end is
     set to ``at`` (default now) and an ``trial_interrupted`` event is logged for
     each, so the experimenter can repeat it (the repeat is a new attempt).
+    server_alive: whether a trial's ``server_id`` still runs (None: every running
+    trial is taken for left behind, as by the only server of a database).
     """
     at = aware(at, "interruption time")
-    trials = list(session.scalars(select(Trial).where(Trial.status == TrialStatus.running)
-                                  .order_by(Trial.id)))
+    trials = [t for t in session.scalars(select(Trial).where(Trial.status == TrialStatus.running)
+                                         .order_by(Trial.id))
+              if server_alive is None or not server_alive(t.server_id)]
     with committing(session):
         for trial in trials:
             trial.status = TrialStatus.interrupted

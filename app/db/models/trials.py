@@ -53,6 +53,7 @@ class Trial(Base):
     duration_s: Mapped[float | None]
     paused_s: Mapped[float | None]
     waited_s: Mapped[float | None]
+    server_id: Mapped[str | None] = mapped_column(String(32))  # the server running it (server_presence)
     status: Mapped[TrialStatus] = mapped_column(
         enum_column(TrialStatus, "trial_status"), default=TrialStatus.running, index=True)
     resets: Mapped[int] = mapped_column(default=0)

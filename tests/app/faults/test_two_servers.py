@@ -10,7 +10,9 @@ the participant's state unreadable.
 from __future__ import annotations
 
 import threading
+import time
 from collections import Counter
+from pathlib import Path
 
 import httpx
 import pytest
@@ -29,12 +31,11 @@ TRIAL_S = 1.0
 RACERS = 12  # participants whose consent is raced
 
 
-@pytest.fixture
-def two_servers(empty_database_url, tmp_path):
-    """Two servers started at the same moment on one empty database (their migrations and
-    start-up race too)."""
-    protocol = str(protocol_file(tmp_path, TRIAL_S, page_needs=("input",)))
-    servers = [ServerProcess(empty_database_url, tmp_path / name, protocol=protocol) for name in ("a", "b")]
+def start_together(url: str, folder: Path, names: tuple[str, ...], trial_s: float) -> list[ServerProcess]:
+    """Servers started at the same moment on one database (their migrations and start-up
+    race too), each in a folder of its own."""
+    protocol = str(protocol_file(folder, trial_s, page_needs=("input",)))
+    servers = [ServerProcess(url, folder / name, protocol=protocol) for name in names]
     starting = [threading.Thread(target=s.start) for s in servers]
     for t in starting:
         t.start()
@@ -42,6 +43,13 @@ def two_servers(empty_database_url, tmp_path):
         t.join()
     for s in servers:
         assert s.proc is not None and s.proc.poll() is None, s.log_tail()
+    return servers
+
+
+@pytest.fixture
+def two_servers(empty_database_url, tmp_path):
+    """Two servers on one empty database, started together, with trials of TRIAL_S."""
+    servers = start_together(empty_database_url, tmp_path, ("a", "b"), TRIAL_S)
     yield servers, empty_database_url
     for s in servers:
         s.stop()
@@ -132,3 +140,72 @@ def test_each_step_sent_to_both_servers_at_once_happens_once(two_servers):
     assert all(r.status_code in (200, 409) for r in replies) and 200 in [r.status_code for r in replies], \
         [r.text for r in replies]
     assert session_actions(url, body["id"])[("withdraw", None)] == 1
+
+
+def trials_of(url: str, participant_id: int) -> list:
+    db = Database(url)
+    try:
+        with db.session() as s:
+            return storage.list_trials(s, participant_id=participant_id)
+    finally:
+        db.dispose()
+
+
+def test_a_server_started_beside_a_trial_leaves_it_and_a_killed_servers_trial_is_offered_again(
+        empty_database_url, tmp_path):
+    """A trial runs on server a. A third server starting on the database leaves it running
+    (its start-up interrupts only trials of servers that stopped). Then a is killed: within a
+    sweep, another server interrupts that trial, and the participant, sent to server b, takes
+    it again as attempt 2."""
+    url = empty_database_url
+    a, b = start_together(url, tmp_path, ("a", "b"), trial_s=120.0)
+    c = None
+    page = None
+    try:
+        body, token = enrol(a)
+        bases = {s: f"{s.url}/api/p/{token}" for s in (a, b)}
+        assert httpx.post(bases[a] + "/consent", timeout=30).status_code == 200
+        page = Page(a.url, token, axes=[0.0, 0.0])
+        httpx.post(bases[a] + "/trials/c1.trial1/start", timeout=30).raise_for_status()
+        wait_for(lambda: httpx.get(bases[b] + "/state", timeout=10).json()["running"], 30, "the trial running")
+        (first,) = trials_of(url, body["id"])
+        assert first.status is storage.TrialStatus.running and first.server_id is not None
+
+        c = ServerProcess(url, tmp_path / "c", protocol=str(tmp_path / "faults.yaml")).start()
+        assert trials_of(url, body["id"])[0].status is storage.TrialStatus.running  # c left it alone
+        assert httpx.get(bases[b] + "/state", timeout=10).json()["running"]
+
+        a.kill()
+        page.close()
+        page = None
+        killed = time.monotonic()
+        state = wait_for(lambda: (lambda st: st if not st["running"] else None)(
+            httpx.get(bases[b] + "/state", timeout=10).json()), 30, "the killed server's trial interrupted")
+        print(f"interrupted {time.monotonic() - killed:.1f} s after the kill")
+        assert state["step"]["id"] == "c1.trial1"  # offered again
+        (first,) = trials_of(url, body["id"])
+        assert first.status is storage.TrialStatus.interrupted
+        events = [e for e in events_of(url, body["id"]) if e.kind == "trial_interrupted"]
+        assert [e.payload["reason"] for e in events] == ["its server stopped"]
+
+        page = Page(b.url, token, axes=[0.0, 0.0])  # the participant, now on server b
+        httpx.post(bases[b] + "/trials/c1.trial1/start", timeout=30).raise_for_status()
+        wait_for(lambda: httpx.get(bases[b] + "/state", timeout=10).json()["running"], 30, "the trial again")
+        second = trials_of(url, body["id"])[-1]
+        assert second.attempt == 2 and second.status is storage.TrialStatus.running
+        assert second.server_id not in (None, first.server_id)
+    finally:
+        if page is not None:
+            page.close()
+        for s in (a, b, c):
+            if s is not None:
+                s.stop()
+
+
+def events_of(url: str, participant_id: int) -> list:
+    db = Database(url)
+    try:
+        with db.session() as s:
+            return storage.list_events(s, participant_id=participant_id)
+    finally:
+        db.dispose()
