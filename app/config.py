@@ -69,6 +69,9 @@ class Settings(BaseSettings):
     # session workers kept started and idle (app.live.warm, about 280 MB each): a page that
     # connects takes one at once instead of waiting seconds for a worker to start; 0: none
     live_warm_workers: int = Field(0, ge=0, le=64)
+    # a Ray cluster (e.g. "ray://head:10001" or "head:6379") that runs each live session's
+    # worker as an actor on a node with room (app.live.ray_worker); None: workers on this machine
+    ray_address: str | None = None
     # a live session whose page has gone (no socket) this long [s] is closed and its worker ends:
     live_idle_close_s: float = Field(60.0, gt=0)  # outside a trial
     live_away_close_s: float = Field(600.0, gt=0)  # with a trial running (its clock held meanwhile)

@@ -118,8 +118,11 @@ def judge(summary: dict[str, Any], seconds: float) -> dict[str, bool | None]:
 
 
 def run_once(sessions: int, seconds: float, *, url: str | None = None, pid: int | None = None,
-             warmup_s: float = 5.0, poll_s: float = 5.0, workdir: str | Path | None = None) -> dict[str, Any]:
-    """One load run of ``sessions`` pages for ``seconds`` [s]; returns the figures."""
+             warmup_s: float = 5.0, poll_s: float = 5.0, workdir: str | Path | None = None,
+             ray: str | None = None) -> dict[str, Any]:
+    """One load run of ``sessions`` pages for ``seconds`` [s]; returns the figures. ray: the
+    server started here runs the sessions on that Ray cluster (then the server's CPU and
+    memory figures leave out the workers, which are the cluster's processes)."""
     if sessions < 1 or seconds <= 0:
         raise ValueError("sessions must be at least 1 and seconds positive")
     with tempfile.TemporaryDirectory(prefix="teleop-bench-live-") as tmp:
@@ -129,7 +132,8 @@ def run_once(sessions: int, seconds: float, *, url: str | None = None, pid: int 
         if url is None:
             protocol = work / "bench-live.yaml"
             protocol.write_text(bench_protocol(seconds + warmup_s + 30.0))
-            server = LocalServer(f"sqlite:///{work / 'bench.db'}", work, protocol=str(protocol)).start()
+            server = LocalServer(f"sqlite:///{work / 'bench.db'}", work, protocol=str(protocol),
+                                 env={"TELEOP_STUDY_RAY_ADDRESS": ray} if ray else None).start()
             url, pid, password = server.url, server.pid, server.admin_password
         else:
             password = os.environ.get(PASSWORD_ENV)
@@ -168,7 +172,7 @@ def run_once(sessions: int, seconds: float, *, url: str | None = None, pid: int 
     if (cpu := server_stats.get("cpu_pct_median")) is not None and (rate := medians["rate_hz"]):  # all its processes
         server_stats["cpu_ms_per_session_tick"] = round(10.0 * cpu / (sessions * rate), 3)
     writer = drive["polls"][-1]["sample_writer"]
-    result = {"sessions": sessions, "seconds": drive["t1"] - drive["t0"], "warmup_s": warmup_s,
+    result = {"sessions": sessions, "seconds": drive["t1"] - drive["t0"], "warmup_s": warmup_s, "ray": ray,
               "median": summary, "worst": worst, "per_session": per_session,
               "meets": judge(summary, seconds), "sample_writer": writer,
               "bench_client_cpu_pct": round(own_cpu, 1),
@@ -222,16 +226,17 @@ def print_table(r: dict[str, Any]) -> None:
 
 
 def run(sessions: int, seconds: float, *, url: str | None = None, pid: int | None = None,
-        find_max: bool = False, warmup_s: float = 5.0) -> dict[str, Any]:
+        find_max: bool = False, warmup_s: float = 5.0, ray: str | None = None) -> dict[str, Any]:
     """``teleop-study bench live``: one run, or with ``find_max`` runs of 1, 2, 4, 6, 8...
-    sessions until one misses a target; returns every run and the largest N that met them."""
+    sessions until one misses a target; returns every run and the largest N that met them.
+    ray: the server it starts runs its sessions on this Ray cluster (``TELEOP_STUDY_RAY_ADDRESS``)."""
     if not find_max:
-        result = run_once(sessions, seconds, url=url, pid=pid, warmup_s=warmup_s)
+        result = run_once(sessions, seconds, url=url, pid=pid, warmup_s=warmup_s, ray=ray)
         print_table(result)
         return {"targets": TARGETS, "runs": [result]}
     runs, best = [], 0
     for n in FIND_MAX_STEPS:
-        result = run_once(n, seconds, url=url, pid=pid, warmup_s=warmup_s)
+        result = run_once(n, seconds, url=url, pid=pid, warmup_s=warmup_s, ray=ray)
         print_table(result)
         runs.append(result)
         if not result["ok"]:

@@ -30,6 +30,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     live.add_argument("--url", help="a running server (default: start one on loopback with a temporary database); "
                                     "needs TELEOP_STUDY_ADMIN_PASSWORD, and its first trial must outlast the run")
     live.add_argument("--pid", type=int, help="with --url: the server's process id, to sample its CPU and memory")
+    live.add_argument("--ray", metavar="ADDRESS",
+                      help="the server it starts runs every session on this Ray cluster (e.g. a local one: "
+                           "ray start --head --resources='{\"teleop_sessions\": 12}'); not with --url")
     live.add_argument("--find-max", action="store_true",
                       help="runs of 1, 2, 4, 6, 8, ... sessions: the largest number that meets the targets")
     add_json_option(live)
@@ -81,8 +84,12 @@ def run_live(args: argparse.Namespace) -> int:
     if args.sessions < 1 or args.seconds <= 0:
         print("teleop-study bench live: --sessions must be at least 1 and --seconds positive")
         return 2
+    if args.ray and args.url:
+        print("teleop-study bench live: --ray sets up the server it starts; with --url, start that server "
+              "with TELEOP_STUDY_RAY_ADDRESS instead")
+        return 2
     result = run(args.sessions, args.seconds, url=args.url, pid=args.pid, find_max=args.find_max,
-                 warmup_s=args.warmup)
+                 warmup_s=args.warmup, ray=args.ray)
     write_json(args.json, result)
     return 0
 

@@ -77,10 +77,13 @@ class LiveSessions:
         with self._lock:
             return self._sessions.get(key)
 
-    def port(self, key: str) -> int | None:
-        """The loopback viser port of ``key``'s runtime, or None (for the viser relay)."""
+    def port(self, key: str) -> int | tuple[str, int] | None:
+        """Where ``key``'s viser server listens, for the viser relay: its loopback port, or
+        (host, port) on another machine; None for an unknown key."""
         runtime = self.get(key)
-        return None if runtime is None else runtime.port
+        if runtime is None:
+            return None
+        return runtime.port if runtime.view_host == "127.0.0.1" else (runtime.view_host, runtime.port)
 
     def keys(self) -> list[str]:
         with self._lock:

@@ -25,12 +25,15 @@ class LiveSession(ABC):
 
     name: str
     last_summary: TrialSummary | None
+    #: the host of the session's viser server: this machine's loopback, or the address of
+    #: the cluster node that runs it (a Ray worker, :mod:`app.live.ray_worker`)
+    view_host: str = "127.0.0.1"
 
     # --- what each runtime implements ---------------------------------------------------------
     @property
     @abstractmethod
     def port(self) -> int:
-        """The loopback port of the session's viser server (never shown to a client)."""
+        """The port of the session's viser server on ``view_host`` (never shown to a client)."""
 
     @property
     @abstractmethod

@@ -23,7 +23,7 @@ from collections.abc import Callable, Sequence
 from concurrent.futures import Future
 from multiprocessing.connection import Connection
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 from app.live.channel import InputChannel
 from app.live.conditions import Condition, ControllerFactory
@@ -63,6 +63,70 @@ START_TIMEOUT_S = 60.0  # importing, building the world and its meshes take abou
 REPLY_TIMEOUT_S = 5.0
 STATS_MAX_AGE_S = 1.0  # recent_stats: older statistics are asked for again (in the background)
 
+class WorkerProcess(Protocol):
+    """What the runtime needs of its worker, wherever it runs (as ``multiprocessing.Process``)."""
+
+    @property
+    def pid(self) -> int | None: ...
+
+    @property
+    def exitcode(self) -> int | None: ...
+
+    @property
+    def view_host(self) -> str:
+        """Where the worker's viser server listens."""
+        ...
+
+    def is_alive(self) -> bool: ...
+
+    def join(self, timeout: float | None = None) -> None: ...
+
+    def kill(self) -> None: ...
+
+
+#: starts a worker running :func:`worker_main`: (config, name, preload_maps) -> (its end of
+#: the duplex connection, the worker)
+Launcher = Callable[[RuntimeConfig, str, list[str]], tuple[Connection, WorkerProcess]]
+
+
+class _LocalProcess:
+    """A worker in a child process of this server."""
+
+    view_host = "127.0.0.1"
+
+    def __init__(self, process: multiprocessing.process.BaseProcess) -> None:
+        self._process = process
+
+    @property
+    def pid(self) -> int | None:
+        return self._process.pid
+
+    @property
+    def exitcode(self) -> int | None:
+        return self._process.exitcode
+
+    def is_alive(self) -> bool:
+        return self._process.is_alive()
+
+    def join(self, timeout: float | None = None) -> None:
+        self._process.join(timeout)
+
+    def kill(self) -> None:
+        self._process.kill()
+
+
+def launch_local(config: RuntimeConfig, name: str, preload_maps: list[str]) -> tuple[Connection, WorkerProcess]:
+    """The worker in a child process of this server, over a pipe."""
+    ctx = multiprocessing.get_context("spawn")  # never fork a server's threads
+    conn, child = ctx.Pipe(duplex=True)
+    # a spawned child starts with this process's environment (MENAGERIE_ROOT...)
+    process = ctx.Process(target=worker_main, args=(child, config, name, preload_maps), name=f"live-{name}",
+                          daemon=True)
+    process.start()
+    child.close()
+    return conn, _LocalProcess(process)
+
+
 class WorkerSessionRuntime(LiveSession):
     """A :class:`SessionRuntime` in a child process (see the module docstring). The
     constructor returns once the worker's world and viser server run; RuntimeError
@@ -71,9 +135,11 @@ class WorkerSessionRuntime(LiveSession):
     def __init__(self, *, sink: SampleSink | None = None, on_event: EventCallback | None = None,
                  on_trial_end: TrialEndCallback | None = None, config: RuntimeConfig = RuntimeConfig(),
                  name: str = "session", preload_maps: Sequence[str | Path] = (),
-                 start_timeout_s: float = START_TIMEOUT_S) -> None:
+                 start_timeout_s: float = START_TIMEOUT_S, launcher: Launcher | None = None) -> None:
         """preload_maps: map folders the worker loads before it reports ready, so that no
-        trial waits for a map to load (about 1 s for the first: the models package)."""
+        trial waits for a map to load (about 1 s for the first: the models package).
+        launcher: where the worker runs (default :func:`launch_local`, a child process;
+        :class:`app.live.ray_worker.RayWorkers`, an actor on a Ray cluster's node)."""
         self.config, self.name = config, name
         self._sink, self._on_event, self._on_trial_end = sink, on_event, on_trial_end
         self.last_summary: TrialSummary | None = None
@@ -94,16 +160,11 @@ class WorkerSessionRuntime(LiveSession):
         self._status: dict[str, Any] = {"t_left": None, "subtasks": dict.fromkeys(SUBTASKS), "mode": None,
                                         "latency_ms": None, "running": False, "paused": False, "clock": None,
                                         "last_end": None, "waiting_for": []}
-        ctx = multiprocessing.get_context("spawn")  # never fork a server's threads
-        self._conn, child = ctx.Pipe(duplex=True)
+        self._conn, self._process = (launcher or launch_local)(config, name, [str(p) for p in preload_maps])
+        self.view_host = self._process.view_host
         self._room = select.poll()
         self._room.register(self._conn.fileno(), select.POLLOUT)
         self.input = RemoteInputState(self._send)
-        # a spawned child starts with this process's environment (MENAGERIE_ROOT...)
-        self._process = ctx.Process(target=worker_main, args=(child, config, name, [str(p) for p in preload_maps]),
-                                    name=f"live-{name}", daemon=True)
-        self._process.start()
-        child.close()
         try:
             if not self._conn.poll(start_timeout_s):
                 raise RuntimeError(f"the live session worker did not start within {start_timeout_s:.0f} s")
@@ -180,7 +241,11 @@ class WorkerSessionRuntime(LiveSession):
         """The worker's loop statistics (as :meth:`SessionRuntime.stats`) and its pid;
         SessionClosedError if it is gone, TimeoutError if it does not answer."""
         stats = self._command("stats").result(REPLY_TIMEOUT_S)
-        return {**stats, "worker_pid": self.pid}
+        return {**stats, **self._where()}
+
+    def _where(self) -> dict[str, Any]:
+        """The worker's pid, and the Ray node it runs on (None: this machine)."""
+        return {"worker_pid": self.pid, "worker_node": getattr(self._process, "node_id", None)}
 
     def recent_stats(self) -> dict[str, Any]:
         """The last statistics the worker sent (only its pid before the first), asking for
@@ -193,7 +258,7 @@ class WorkerSessionRuntime(LiveSession):
             cached = self._stats
         if asked is not None:
             asked.add_done_callback(self._stats_arrived)
-        return {**cached, "worker_pid": self.pid}
+        return {**cached, **self._where()}
 
     def _stats_arrived(self, future: Future) -> None:
         with self._stats_lock:

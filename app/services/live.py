@@ -34,7 +34,7 @@ from app.live.session import LiveSession
 from app.live.sinks import SampleSink
 from app.live.trial import ClockPolicy, TrialSummary
 from app.live.warm import WarmWorkers
-from app.live.worker import WorkerSessionRuntime
+from app.live.worker import Launcher, WorkerSessionRuntime
 from app.services.abandoned import AbandonPolicy, PageAbsence
 from app.services.conditions import StudyConditions
 from app.services.flow import Flow, Where
@@ -61,14 +61,21 @@ class LiveHub:
 
     def __init__(self, db: Database, flow: Flow, conditions: StudyConditions, max_sessions: int = 16,
                  workers: bool = True, abandon: AbandonPolicy | None = None,
-                 view_origin: str | None = None, warm_workers: int = 0) -> None:
+                 view_origin: str | None = None, warm_workers: int = 0, ray_address: str | None = None) -> None:
         """workers: each participant's session in a process of its own (:mod:`app.live.worker`);
         False: in threads of this process (one core for all of them). abandon: when a session
         whose page has gone is closed (:mod:`app.services.abandoned`). view_origin: the
         address the pages load the 3-D view from (``TELEOP_STUDY_VIEW_URL``; None: a path on
         the page's own address, or on the other loopback name, see live-view.js). warm_workers:
-        idle workers kept started (:mod:`app.live.warm`; with ``workers`` only)."""
-        self.db, self.flow, self.conditions, self.workers = db, flow, conditions, workers
+        idle workers kept started (:mod:`app.live.warm`; with ``workers`` only). ray_address:
+        each worker is an actor on this Ray cluster (:mod:`app.live.ray_worker`, imported only
+        then), not a child process."""
+        self.db, self.flow, self.conditions, self.workers = db, flow, conditions, workers or bool(ray_address)
+        self.launcher: Launcher | None = None
+        if ray_address:
+            from app.live.ray_worker import RayWorkers
+
+            self.launcher = RayWorkers(ray_address)
         self.view_origin = view_origin
         self.absence = PageAbsence(abandon or AbandonPolicy())
         self.samples = storage.SampleWriter(db)
@@ -116,7 +123,8 @@ class LiveHub:
     def _idle_worker(self, **reports: Any) -> WorkerSessionRuntime:
         """A worker with the maps the server checked at its start loaded before the first
         trial; without ``reports`` (sink, callbacks, name) an idle one, bound when taken."""
-        return WorkerSessionRuntime(**{"name": "idle", **reports}, preload_maps=self.conditions.factory.loaded())
+        return WorkerSessionRuntime(**{"name": "idle", **reports}, preload_maps=self.conditions.factory.loaded(),
+                                    launcher=self.launcher)
 
     def key_of(self, participant_id: int) -> str:
         with self._lock:
@@ -133,8 +141,8 @@ class LiveHub:
         key = self._keys.get(participant_id)
         return None if key is None else self.sessions.get(key)
 
-    def port_of_key(self, key: str) -> int | None:
-        """The loopback viser port of a live key (for the relay); None if unknown."""
+    def port_of_key(self, key: str) -> int | tuple[str, int] | None:
+        """Where a live key's viser server listens (for the relay); None if unknown."""
         return self.sessions.port(key)
 
     def view_path(self, participant_id: int) -> str | None:

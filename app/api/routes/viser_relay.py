@@ -29,7 +29,9 @@ log = logging.getLogger(__name__)
 
 CLIENT_BUILD = Path(viser.__file__).resolve().parent / "client" / "build"
 SUBPROTOCOL_PREFIX = "viser-v"
-PortLookup = Callable[[str], "int | None | Awaitable[int | None]"]
+#: where a session's viser server listens: a loopback port, or (host, port) on another machine
+ViewAddress = int | tuple[str, int]
+PortLookup = Callable[[str], "ViewAddress | None | Awaitable[ViewAddress | None]"]
 PAGE_HEADERS = {"Cache-Control": "no-cache", "X-Content-Type-Options": "nosniff", "Referrer-Policy": "no-referrer"}
 _UNSENDABLE = {1005: 1000, 1006: 1011, 1015: 1011}  # close codes a server may not send, and what to send instead
 
@@ -42,7 +44,7 @@ def close_code(code: int | None) -> int:
     return code if 1000 <= code <= 1014 or 3000 <= code <= 4999 else 1011
 
 
-async def _port(get_port: PortLookup, session: str) -> int | None:
+async def _port(get_port: PortLookup, session: str) -> ViewAddress | None:
     """The lookup may be sync (run in the thread pool: it may touch the database) or async."""
     if inspect.iscoroutinefunction(get_port):
         return await get_port(session)
@@ -59,16 +61,18 @@ async def _deny(websocket: WebSocket, status: int, detail: str) -> None:
         await websocket.close(code=1008, reason=detail[:120])
 
 
-async def relay(websocket: WebSocket, port: int) -> None:
-    """Carry frames between ``websocket`` (accepted here) and ``ws://127.0.0.1:{port}``
-    until either side closes; the other side is then closed with the same code."""
+async def relay(websocket: WebSocket, address: ViewAddress) -> None:
+    """Carry frames between ``websocket`` (accepted here) and the viser server at
+    ``address`` (``ws://127.0.0.1:{port}``, or a session's host on another machine) until
+    either side closes; the other side is then closed with the same code."""
+    host, port = ("127.0.0.1", address) if isinstance(address, int) else address
     asked = [p for p in websocket.scope.get("subprotocols", []) if p.startswith(SUBPROTOCOL_PREFIX)]
     if not asked:
         await _deny(websocket, 400, f"a viser client asks for the {SUBPROTOCOL_PREFIX}<version> subprotocol")
         return
     try:
         upstream = await websockets.connect(
-            f"ws://127.0.0.1:{port}", subprotocols=[websockets.Subprotocol(p) for p in asked],
+            f"ws://{host}:{port}", subprotocols=[websockets.Subprotocol(p) for p in asked],
             compression=None, max_size=None, open_timeout=5, ping_interval=None)
     except (OSError, TimeoutError, websockets.InvalidHandshake) as exc:
         log.warning("viser relay: cannot reach the session's viewer: %s", exc)
@@ -139,7 +143,7 @@ def viser_relay_router(get_port: PortLookup, *, prefix: str = "/viser",
         html = with_head_script(html, head_script)
     router = APIRouter(tags=["live view"])
 
-    async def known(session: str) -> int:
+    async def known(session: str) -> ViewAddress:
         port = await _port(get_port, session)
         if port is None:
             raise HTTPException(404, "no live view for this session")

@@ -18,6 +18,7 @@ class FakeRuntime:
 
     def __init__(self, key: str, port: int) -> None:
         self.name, self.port, self.closed = key, port, False
+        self.view_host = "127.0.0.1"  # its viser server on this machine
 
     def close(self) -> None:
         self.closed = True
