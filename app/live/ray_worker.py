@@ -21,6 +21,7 @@ import dataclasses
 import logging
 import os
 import secrets
+import socket
 import threading
 from multiprocessing.connection import Client, Connection, Listener
 from typing import Any
@@ -56,7 +57,7 @@ class SessionActor:
 
         def run() -> None:
             try:
-                conn = listener.accept()
+                conn = no_delay(listener.accept())
             except Exception:  # noqa: BLE001 - a client without the key, or the server gone
                 log.exception("live session %s: the server's connection failed", name)
                 self._done.set()
@@ -75,6 +76,14 @@ class SessionActor:
     def finished(self) -> bool:
         self._done.wait()
         return True
+
+
+def no_delay(conn: Connection) -> Connection:
+    """Send each message at once (TCP_NODELAY): the input's small 60 Hz frames would
+    otherwise wait behind Nagle's algorithm and the peer's delayed acknowledgement."""
+    with socket.socket(fileno=os.dup(conn.fileno())) as s:  # the same socket, through a second descriptor
+        s.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+    return conn
 
 
 class _ActorProcess:
@@ -131,7 +140,7 @@ class RayWorkers:
             ray.kill(actor, no_restart=True)
             raise
         try:
-            conn = Client((host, port), authkey=authkey)
+            conn = no_delay(Client((host, port), authkey=authkey))
         except Exception:
             ray.kill(actor, no_restart=True)
             raise

@@ -2,8 +2,9 @@
 
 One server process cannot run many sessions at 60 Hz (each tick holds the interpreter lock
 for milliseconds), so :class:`WorkerSessionRuntime` runs the whole session (world, loop,
-viser server) in a child process started with ``spawn`` and talks to it over one duplex
-pipe (:mod:`app.live.pipe`): accepted input and commands in; samples, events, trial ends
+viser server) in a child process started with ``spawn`` (or, on a cluster, in a Ray
+actor: :mod:`app.live.ray_worker`) and talks to it over one duplex connection
+(:mod:`app.live.pipe`): accepted input and commands in; samples, events, trial ends
 and status out, in order. A worker that dies or hangs is closed and replaced at the next
 connection, and nothing the server does waits on the pipe.
 More: docs/design.md, "app/live/worker.py".
@@ -63,6 +64,7 @@ START_TIMEOUT_S = 60.0  # importing, building the world and its meshes take abou
 REPLY_TIMEOUT_S = 5.0
 STATS_MAX_AGE_S = 1.0  # recent_stats: older statistics are asked for again (in the background)
 
+
 class WorkerProcess(Protocol):
     """What the runtime needs of its worker, wherever it runs (as ``multiprocessing.Process``)."""
 
@@ -75,6 +77,11 @@ class WorkerProcess(Protocol):
     @property
     def view_host(self) -> str:
         """Where the worker's viser server listens."""
+        ...
+
+    @property
+    def node_id(self) -> str | None:
+        """The Ray node it runs on (None: this machine)."""
         ...
 
     def is_alive(self) -> bool: ...
@@ -93,6 +100,7 @@ class _LocalProcess:
     """A worker in a child process of this server."""
 
     view_host = "127.0.0.1"
+    node_id = None
 
     def __init__(self, process: multiprocessing.process.BaseProcess) -> None:
         self._process = process
@@ -128,7 +136,7 @@ def launch_local(config: RuntimeConfig, name: str, preload_maps: list[str]) -> t
 
 
 class WorkerSessionRuntime(LiveSession):
-    """A :class:`SessionRuntime` in a child process (see the module docstring). The
+    """A :class:`SessionRuntime` in a worker process, a child or a Ray actor (see the module docstring). The
     constructor returns once the worker's world and viser server run; RuntimeError
     (with the worker's reason) if it cannot start."""
 
@@ -245,7 +253,7 @@ class WorkerSessionRuntime(LiveSession):
 
     def _where(self) -> dict[str, Any]:
         """The worker's pid, and the Ray node it runs on (None: this machine)."""
-        return {"worker_pid": self.pid, "worker_node": getattr(self._process, "node_id", None)}
+        return {"worker_pid": self.pid, "worker_node": self._process.node_id}
 
     def recent_stats(self) -> dict[str, Any]:
         """The last statistics the worker sent (only its pid before the first), asking for
