@@ -66,7 +66,7 @@ class Settings(BaseSettings):
     # PostgreSQL cancels a server's statement (a lock wait included) after this [s]: a 503, not a hang
     database_statement_timeout_s: float = Field(10.0, gt=0)
     live_workers: bool = True  # one process per live session (app.live.worker): the loops use every core
-    # session workers kept started and idle (app.live.warm, about 280 MB each): a page that
+    # session workers kept started and idle (app.live.warm, about 150 MB PSS each): a page that
     # connects takes one at once instead of waiting seconds for a worker to start; 0: none
     live_warm_workers: int = Field(0, ge=0, le=64)
     # a Ray cluster (e.g. "ray://head:10001" or "head:6379") that runs each live session's

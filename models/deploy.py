@@ -60,7 +60,10 @@ class DeployedMap:
     """
 
     def __init__(self, variant: Variant, params: dict[str, np.ndarray], meta: dict[str, Any],
-                 dtype: type = np.float32) -> None:
+                 dtype: type = np.float32, compiled: bool = True) -> None:
+        """compiled: one tuple goes through a numba kernel (:mod:`models.kernels`), which
+        imports and loads numba (about 80 MB); False: through the NumPy path (a few tens
+        of us slower per call, docs/performance.md)."""
         self._v = variant
         self.dtype = np.dtype(dtype)
         self.meta = meta
@@ -74,7 +77,7 @@ class DeployedMap:
         self._p = {k: (np.asfortranarray if v.ndim == 2 and v.shape[0] > 1 else np.asarray)(v, dtype=self.dtype)
                    for k, v in deployed.items()}
         self.stick_scale = np.asarray(meta["stick_calibration"]["scale"], dtype=self.dtype)
-        self._single = variant.single_kernel(self._p, self._s)  # compiled, for one tuple (models.kernels)
+        self._single = variant.single_kernel(self._p, self._s) if compiled else None  # for one tuple
         if self._single is not None:  # compile (or load from numba's cache) now, not in the live loop
             self._single(np.zeros(variant.state_dim, self.dtype), np.zeros(variant.action_dim, self.dtype))
 
@@ -223,8 +226,9 @@ def load_member(folder: str | Path, variant: str, splits: TupleSplits, seed: int
         return None
 
 
-def load_map(path: str | Path, dtype: type = np.float32) -> DeployedMap:
-    """Load a map folder written by ``teleop-study train``; errors say what is wrong."""
+def load_map(path: str | Path, dtype: type = np.float32, compiled: bool = True) -> DeployedMap:
+    """Load a map folder written by ``teleop-study train``; errors say what is wrong.
+    compiled: as for :class:`DeployedMap`."""
     folder = Path(path)
     if not folder.is_dir():
         raise MapFileError(f"no map folder at {folder}")
@@ -261,4 +265,4 @@ def load_map(path: str | Path, dtype: type = np.float32) -> DeployedMap:
                                f"expected {spec.shape} for the dimensions and sizes in {META_FILE}")
         if not np.isfinite(params[name]).all():
             raise MapFileError(f"{weights_path}: {name} contains NaN or infinite values")
-    return DeployedMap(variant, params, meta, dtype)
+    return DeployedMap(variant, params, meta, dtype, compiled=compiled)

@@ -60,9 +60,11 @@ def mode_label(mode: str | None) -> str | None:
 class ControllerFactory:
     """Fresh controllers for conditions; each map folder is loaded once (thread-safe)."""
 
-    def __init__(self) -> None:
+    def __init__(self, compiled_maps: bool = True) -> None:
+        """compiled_maps: maps run through their numba kernels (``models.deploy.DeployedMap``)."""
         self._maps: dict[Path, Any] = {}
         self._lock = threading.Lock()
+        self.compiled_maps = compiled_maps
 
     def load(self, path: str | Path) -> Any:
         key = Path(path).expanduser().resolve()
@@ -71,7 +73,7 @@ class ControllerFactory:
                 from models import load_map  # torch-free at import, but heavy: only when a map is used
 
                 try:
-                    self._maps[key] = load_map(key)
+                    self._maps[key] = load_map(key, compiled=self.compiled_maps)
                 except Exception as exc:  # the map folder is the experimenter's to fix
                     raise ConditionError(f"cannot load the action map in {path}: {exc}") from exc
             return self._maps[key]

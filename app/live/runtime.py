@@ -69,7 +69,8 @@ class RuntimeConfig:
     free-running loop; see :mod:`app.live.phase`); realtime_priority: the loop thread
     asks for this SCHED_FIFO priority (1-99; None: an ordinary thread; refused without
     the right, e.g. CAP_SYS_NICE, and then it stays ordinary; see
-    :func:`app.live.threads.realtime_here`)."""
+    :func:`app.live.threads.realtime_here`); compiled_maps: a worker runs its maps through
+    their numba kernels (False: the NumPy path, without numba's memory)."""
 
     stale_after_s: float = 0.25
     max_messages_per_s: float = 240.0
@@ -82,6 +83,9 @@ class RuntimeConfig:
     single_thread_blas: bool = True
     phase_lock: PhaseLockConfig | None = PhaseLockConfig()
     realtime_priority: int | None = 10
+    # NumPy, not numba, in a worker: 157 against 225 MB PSS after a NOAH trial, for about
+    # 20 us more per call of the map (docs/performance.md, "A session worker's memory")
+    compiled_maps: bool = False
 
 
 def clock_state(trial: Trial | None) -> str | None:

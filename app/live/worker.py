@@ -505,7 +505,7 @@ def worker_main(conn: Connection, config: RuntimeConfig, name: str, preload_maps
             conn.send(message)
 
     try:
-        controllers = ControllerFactory()
+        controllers = ControllerFactory(compiled_maps=config.compiled_maps)
         for path in preload_maps:
             controllers.load(path)
         runtime = SessionRuntime(sink=outbox, on_event=outbox.event, on_trial_end=outbox.trial_end,

@@ -54,8 +54,9 @@ def test_a_trial_in_a_worker_delivers_its_samples_before_its_end(worker):
 
 
 def test_a_worker_that_drives_a_map_never_loads_torch(worker):
-    """The deployment form is NumPy and numba: a session's worker maps no torch library,
-    which would cost it hundreds of MB (torch is for training)."""
+    """The deployment form is NumPy (numba kernels only where asked for): a session's worker
+    maps no torch library, which would cost it hundreds of MB (torch is for training), and
+    by default no LLVM (numba's, about 70 MB)."""
     log = worker.test_log
     log.clear()
     worker.start_trial(14, 0.5, Condition.action_map_at(MAP)).result(10)
@@ -66,6 +67,7 @@ def test_a_worker_that_drives_a_map_never_loads_torch(worker):
     mapped = {line.split()[-1] for line in open(f"/proc/{worker.pid}/maps") if "/" in line}
     assert any("mujoco" in path for path in mapped)  # the check reads the worker's libraries
     assert not [path for path in mapped if "torch" in path.lower()]
+    assert not [path for path in mapped if "llvmlite" in path or "numba" in path]
 
 
 def test_bad_input_is_refused_in_the_server_and_never_moves_the_arm(worker):
