@@ -23,6 +23,7 @@ for task in $TASKS; do
     .venv/bin/teleop-study eval linearity --data "$DATA" --tasks "$task" --variants "$variant" \
       "${PAPER_WAY[@]}" --plot "$MAPS/linearity.$task.$variant.png" --json "$part.linearity.json"
     .venv/bin/teleop-study eval simteleop --data "$DATA" --tasks "$task" --variants "$variant" \
-      "${PAPER_WAY[@]}" --plot "$MAPS/simteleop.$task.$variant.png" --json "$part.simteleop.json"
+      "${PAPER_WAY[@]}" --norms 0.25 0.5 1 1.5 2 3 4 --plot "$MAPS/simteleop.$task.$variant.png" \
+      --json "$part.simteleop.json"
   done
 done
