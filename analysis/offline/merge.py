@@ -4,7 +4,7 @@ over several sittings) into one Table I, Fig. 4 and Fig. 5, as if run at once.
 Each part is the ``--json`` file of an ``eval regression``, ``eval linearity`` or
 ``eval simteleop`` run. Parts of one experiment must share every setting that
 changes a result (preprocessing, epochs, seeds, k, the Lipschitz bound, each
-variant's sizes, the linearity axis, the simulated user); a part that differs,
+variant's sizes, the linearity axis and norms, the simulated user and its norms); a part that differs,
 or a task and variant given twice, is refused with the files named.
 """
 
@@ -63,9 +63,10 @@ def merge_parts(paths: list[str | Path]) -> dict[str, Merged]:
         config = payload["config"]
         if not payload["tasks"]:  # saved study maps alone (eval linearity --study-maps, no --data)
             m = merged.setdefault(kind, Merged(kind, {**_how(config), "sizes": {}}))
-            if config.get("axis") != m.config.get("axis"):
-                raise DataError(f"{path}: its axis {config.get('axis')!r} is not {m.files[0]}'s "
-                                f"{m.config.get('axis')!r}")
+            for key in ("axis", "norms"):  # what its curves are drawn over
+                if m.files and config.get(key) != m.config.get(key):
+                    raise DataError(f"{path}: its {key} {config.get(key)!r} is not {m.files[0]}'s "
+                                    f"{m.config.get(key)!r}")
             m.study_maps.update(payload.get("study_maps") or {})
             m.files.append(path)
             continue

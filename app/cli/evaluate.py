@@ -147,7 +147,8 @@ def run_linearity(args: argparse.Namespace) -> int:
                   f"{c['cosine_mean'][-1]:.4f}" + (f"; data latents' median {where['median']:.3g}, "
                                                    f"95th percentile {where['p95']:.3g}" if where else ""))
     print(f"plot: {plot}")
-    write_json(args.json, {"config": {**_config(args, splits), "axis": args.axis, "study_maps": args.study_maps},
+    write_json(args.json, {"config": {**_config(args, splits), "axis": args.axis, "norms": norms.tolist(),
+                                      "study_maps": args.study_maps},
                            "plot": str(plot), "tasks": results, "study_maps": study})
     return 0
 
@@ -204,7 +205,7 @@ def run_simteleop(args: argparse.Namespace) -> int:
                   f"(norm {lin['stick_norm']:g})")
     plot = plot_simteleop(results, args.plot)
     print(f"plot: {plot}")
-    write_json(args.json, {"config": {**_config(args, splits), "actions": args.actions,
+    write_json(args.json, {"config": {**_config(args, splits), "actions": args.actions, "norms": args.norms,
                                       "sampling": args.sampling, "trajectories": args.trajectories},
                            "plot": str(plot), "tasks": results})
     return 0

@@ -57,6 +57,15 @@ def test_parts_of_other_settings_or_given_twice_are_refused(robottasks9, tmp_pat
     assert f"{b}: its regression settings differ from {a}'s in" in err and "preprocessing" in err
     assert main(["eval", "merge", a, a, "--out", str(tmp_path / "out")]) == 2
     assert f"pouring / scl is in {a} already" in capsys.readouterr().err
+    for norms, part in ((["0.5", "1"], "lin-a.json"), (["1", "2"], "lin-b.json")):  # curves over other norms
+        assert main(["eval", "linearity", "--data", str(robottasks9), "--tasks", "pouring", "--seeds", "2",
+                     "--epochs", "2", "--maps", str(tmp_path / "maps"), "--variants", "scl" if part == "lin-a.json"
+                     else "ae", "--norms", *norms, "--plot", str(tmp_path / "lin.png"),
+                     "--json", str(tmp_path / part)]) == 0
+    capsys.readouterr()
+    assert main(["eval", "merge", str(tmp_path / "lin-a.json"), str(tmp_path / "lin-b.json"),
+                 "--out", str(tmp_path / "out")]) == 2
+    assert "linearity settings differ" in (err := capsys.readouterr().err) and "norms" in err
     (tmp_path / "c.json").write_text("{not json")
     assert main(["eval", "merge", str(tmp_path / "c.json"), "--out", str(tmp_path / "out")]) == 2
     assert "cannot read it as JSON" in capsys.readouterr().err
