@@ -83,7 +83,8 @@ def plot_simteleop(results: dict, out: str | Path) -> Path:
         ax.set(title=task, xlabel="action (stick) norm", yscale="log")
         ax.grid(alpha=0.3)
     axes[0].set_ylabel("final distance to target (training units of x)")
-    axes[-1].legend(fontsize=8, title="solid: map, dashed: linearised, star: best norm", title_fontsize=7)
+    fullest = max(axes[:len(results)], key=lambda ax: len(ax.get_legend_handles_labels()[1]))  # a joined grid
+    fullest.legend(fontsize=8, title="solid: map, dashed: linearised, star: best norm", title_fontsize=7)
     fig.tight_layout()
     fig.savefig(out, dpi=120)
     plt.close(fig)
