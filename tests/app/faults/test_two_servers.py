@@ -71,14 +71,20 @@ def at_once(*calls) -> list[httpx.Response]:
     return out  # type: ignore[return-value]
 
 
-def session_actions(url: str, participant_id: int) -> Counter:
+def stored(url: str, read, participant_id: int):
+    """``read(session, participant_id=...)`` (a storage listing) on a connection of its own."""
     db = Database(url)
     try:
         with db.session() as s:
-            return Counter((e.payload["action"], e.payload.get("step"))
-                           for e in storage.list_events(s, participant_id=participant_id, kind="session"))
+            return read(s, participant_id=participant_id)
     finally:
         db.dispose()
+
+
+def session_actions(url: str, participant_id: int) -> Counter:
+    events = stored(url, lambda s, participant_id: storage.list_events(s, participant_id=participant_id,
+                                                                        kind="session"), participant_id)
+    return Counter((e.payload["action"], e.payload.get("step")) for e in events)
 
 
 def test_each_step_sent_to_both_servers_at_once_happens_once(two_servers):
@@ -142,15 +148,6 @@ def test_each_step_sent_to_both_servers_at_once_happens_once(two_servers):
     assert session_actions(url, body["id"])[("withdraw", None)] == 1
 
 
-def trials_of(url: str, participant_id: int) -> list:
-    db = Database(url)
-    try:
-        with db.session() as s:
-            return storage.list_trials(s, participant_id=participant_id)
-    finally:
-        db.dispose()
-
-
 def test_a_server_started_beside_a_trial_leaves_it_and_a_killed_servers_trial_is_offered_again(
         empty_database_url, tmp_path):
     """A trial runs on server a. A third server starting on the database leaves it running
@@ -168,11 +165,11 @@ def test_a_server_started_beside_a_trial_leaves_it_and_a_killed_servers_trial_is
         page = Page(a.url, token, axes=[0.0, 0.0])
         httpx.post(bases[a] + "/trials/c1.trial1/start", timeout=30).raise_for_status()
         wait_for(lambda: httpx.get(bases[b] + "/state", timeout=10).json()["running"], 30, "the trial running")
-        (first,) = trials_of(url, body["id"])
+        (first,) = stored(url, storage.list_trials, body["id"])
         assert first.status is storage.TrialStatus.running and first.server_id is not None
 
         c = ServerProcess(url, tmp_path / "c", protocol=str(tmp_path / "faults.yaml")).start()
-        assert trials_of(url, body["id"])[0].status is storage.TrialStatus.running  # c left it alone
+        assert stored(url, storage.list_trials, body["id"])[0].status is storage.TrialStatus.running  # c left it alone
         assert httpx.get(bases[b] + "/state", timeout=10).json()["running"]
 
         a.kill()
@@ -183,15 +180,15 @@ def test_a_server_started_beside_a_trial_leaves_it_and_a_killed_servers_trial_is
             httpx.get(bases[b] + "/state", timeout=10).json()), 30, "the killed server's trial interrupted")
         print(f"interrupted {time.monotonic() - killed:.1f} s after the kill")
         assert state["step"]["id"] == "c1.trial1"  # offered again
-        (first,) = trials_of(url, body["id"])
+        (first,) = stored(url, storage.list_trials, body["id"])
         assert first.status is storage.TrialStatus.interrupted
-        events = [e for e in events_of(url, body["id"]) if e.kind == "trial_interrupted"]
+        events = [e for e in stored(url, storage.list_events, body["id"]) if e.kind == "trial_interrupted"]
         assert [e.payload["reason"] for e in events] == ["its server stopped"]
 
         page = Page(b.url, token, axes=[0.0, 0.0])  # the participant, now on server b
         httpx.post(bases[b] + "/trials/c1.trial1/start", timeout=30).raise_for_status()
         wait_for(lambda: httpx.get(bases[b] + "/state", timeout=10).json()["running"], 30, "the trial again")
-        second = trials_of(url, body["id"])[-1]
+        second = stored(url, storage.list_trials, body["id"])[-1]
         assert second.attempt == 2 and second.status is storage.TrialStatus.running
         assert second.server_id not in (None, first.server_id)
     finally:
@@ -200,12 +197,3 @@ def test_a_server_started_beside_a_trial_leaves_it_and_a_killed_servers_trial_is
         for s in (a, b, c):
             if s is not None:
                 s.stop()
-
-
-def events_of(url: str, participant_id: int) -> list:
-    db = Database(url)
-    try:
-        with db.session() as s:
-            return storage.list_events(s, participant_id=participant_id)
-    finally:
-        db.dispose()
