@@ -143,13 +143,16 @@ def test_every_file_error_is_a_protocol_error_and_a_value_error():
     assert issubclass(ProtocolFileError, ProtocolError) and issubclass(ProtocolError, ValueError)
 
 
-@pytest.mark.parametrize("nested", ["[" * 1000 + "]" * 1000, "{a: " * 1000 + "}" * 1000,
+# The deepest a file under the size limit can nest. PyYAML's scanner looks up to 1024
+# characters ahead for a simple key, so the refusal costs about 0.2 s whatever the depth;
+# the bound leaves room for a loaded CI machine (0.53 s was seen there).
+@pytest.mark.parametrize("nested", ["[" * 90_000 + "]" * 90_000, "{a: " * 39_000 + "}" * 39_000,
                                     "\n" + "".join("  " * i + "- x:\n" for i in range(1, 40))])
 def test_deep_nesting_is_refused_at_once_with_its_line(nested):
     text = BASE + "description: " + nested + "\n"
     started = time.perf_counter()
     issue = only_issue(text)
-    assert time.perf_counter() - started < 0.5
+    assert time.perf_counter() - started < 2.0
     assert "nested more than 12 levels deep" in issue.message
     assert issue.line is not None and issue.line >= line_of(text, "description:")
 
