@@ -61,7 +61,7 @@ def test_building_one_session_does_not_hold_up_the_others():
     time.sleep(0.05)
     began = time.monotonic()
     assert sessions.get("ready") is not None and sessions.port("slow") is None
-    assert time.monotonic() - began < 0.1
+    assert time.monotonic() - began < 0.25  # the slow build holds 0.5 s
     slow.join()
 
 

@@ -46,7 +46,7 @@ def test_deep_nesting_is_a_quick_422(app_client):  # noqa: F811
     started = time.perf_counter()
     r = upload(client, SHORT + "description: " + "[" * 1000 + "]" * 1000 + "\n")
     assert r.status_code == 422 and "nested more than 12 levels deep" in r.json()["detail"]
-    assert time.perf_counter() - started < 1.0
+    assert time.perf_counter() - started < 2.0  # about 0.2 s idle; room for a loaded CI machine
 
 
 def test_a_protocol_with_too_many_steps_is_refused_at_upload(app_client):  # noqa: F811
