@@ -88,7 +88,8 @@ def _session_results(loads: list[PageLoad], drive: dict[str, Any]) -> list[dict[
         later = [s["stats"] for s in seen[1:]] or [last]
         out.append({
             "participant_id": load.participant_id,
-            "rate_hz": ticks / (t1 - t0),
+            # the copies of the statistics are up to a poll old: their own clock, not the poll's
+            "rate_hz": ticks / max(last["last_tick_s"] - first["last_tick_s"], 1e-9),
             "missed_pct": 100.0 * (missed + skipped) / max(ticks + skipped, 1),
             "missed": missed, "skipped": skipped, "ticks": ticks,
             "tick_p50_ms": _median([s["tick_p50_ms"] for s in later]),

@@ -16,7 +16,9 @@ class TimingStats:
     ticks: ticks since the loop started; missed: ticks that ended after their deadline;
     skipped: deadlines given up when the loop fell more than a few periods behind;
     rate_hz: achieved tick rate [1/s]; tick_p50_ms, tick_p99_ms, tick_max_ms: work per
-    tick [ms] (not counting the wait for the next deadline); period_ms: the target [ms].
+    tick [ms] (not counting the wait for the next deadline); period_ms: the target [ms];
+    last_tick_s: when the last tick began [s, the loop's perf_counter], so that two
+    snapshots taken at different times give the rate between them.
     """
 
     ticks: int
@@ -27,6 +29,7 @@ class TimingStats:
     tick_p99_ms: float
     tick_max_ms: float
     period_ms: float
+    last_tick_s: float
 
     def as_dict(self) -> dict[str, float | int]:
         return dict(self.__dict__)
@@ -69,4 +72,4 @@ class TickTimer:
         else:
             p50 = p99 = worst = 0.0
         return TimingStats(ticks, missed, skipped, float(rate), float(p50), float(p99), worst,
-                           self.period_s * 1e3)
+                           self.period_s * 1e3, starts[-1] if starts else 0.0)
