@@ -31,7 +31,11 @@ class WorldConfig:
 
     control_hz: float = 60.0
     state_includes_gripper: bool = False  # x = 7 joint positions, or 8 with the finger opening
-    settle_s: float = 0.5  # physics run once at start so the contents rest in the cup
+    settle_s: float = 0.5  # physics run once at start so the contents rest in the cup ...
+    #: ... and on, while the scene sleeps (SceneConfig.sleep), until the contents are asleep,
+    #: at most this long [s]: a reset then restores them asleep (they sleep again one tick
+    #: later), where from 0.5 s they jiggled for 8.4 s at about 1.4 ms of physics per tick
+    settle_max_s: float = 20.0
     reset_speed: float = 1.2  # rad/s of the fastest joint during the participant's reset
     min_reset_s: float = 0.4
 
@@ -40,6 +44,10 @@ def min_jerk(s: float) -> float:
     """Minimum-jerk time scaling: 0 -> 0, 1 -> 1, zero velocity and acceleration at both ends."""
     s = min(max(s, 0.0), 1.0)
     return s ** 3 * (10 - 15 * s + 6 * s ** 2)
+
+
+#: (scene, config) -> the start state after settling, shared by the worlds of a process
+_SETTLED: dict[tuple[SceneConfig, WorldConfig], np.ndarray] = {}
 
 
 class World:
@@ -79,14 +87,34 @@ class World:
         d.ctrl[self._act] = self.home
         d.ctrl[self._grip] = GRIPPER_OPEN
         mujoco.mj_forward(m, d)
-        for _ in range(int(self.config.settle_s / m.opt.timestep)):
-            mujoco.mj_step(m, d)
+        settled = _SETTLED.get((self.scene, self.config))
+        if settled is None:
+            self._settle()
+            settled = _SETTLED[(self.scene, self.config)] = np.empty(mujoco.mj_stateSize(m, STATE_SIG))
+            mujoco.mj_getState(m, d, settled, STATE_SIG)
+        else:  # the same model settles the same way: once per process
+            mujoco.mj_setState(m, d, settled, STATE_SIG)
+            mujoco.mj_forward(m, d)
         d.time = 0.0
         self.targets = self.home.copy()
         self.gripper_closed = False
         self._reset_from: np.ndarray | None = None
         self._reset_t = 0.0
         self._reset_T = 0.0
+
+    def _settle(self) -> None:
+        """Let the contents come to rest in the cup (see WorldConfig.settle_max_s)."""
+        m, d = self.model, self.data
+        for _ in range(int(self.config.settle_s / m.opt.timestep)):
+            mujoco.mj_step(m, d)
+        if not self.scene.sleep:
+            return
+        loose = np.unique(m.body_treeid[[m.body("cup").id] + [m.body(f"ball{i}").id
+                                                                for i in range(self.scene.n_spheres)]])
+        for _ in range(int((self.config.settle_max_s - self.config.settle_s) / m.opt.timestep)):
+            if (d.tree_asleep[loose] >= 0).all():  # >= 0: asleep (the next tree of its sleeping island)
+                return
+            mujoco.mj_step(m, d)
 
     def reset_scene(self) -> None:
         """Restore the start state exactly: arm, gripper, cup and contents."""
