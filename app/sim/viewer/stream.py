@@ -10,8 +10,10 @@ The measurements behind both: docs/performance.md, "app/sim/viewer/stream.py".
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
-from typing import Protocol
+from collections.abc import Iterator
+from typing import Any, Protocol
 
 import mujoco
 import numpy as np
@@ -43,20 +45,64 @@ def rgb255(rgba: tuple[float, ...]) -> tuple[int, int, int]:
     return tuple(int(round(255 * min(max(c, 0.0), 1.0))) for c in rgba[:3])  # type: ignore[return-value]
 
 
+#: what the fast path uses of viser's broadcast buffer (viser 1.1: infra/_async_message_buffer.py)
+_BUFFER_PARTS = ("atomic_start", "atomic_counter", "buffer_lock", "event_loop", "message_event", "flush_event")
+
+
 class PoseWriter:
     """Sets a frame's position or orientation as its handle would, without the handle's
-    per-call comparison and casting (see the module docstring). ``fast``: the viser
-    internals were found; otherwise it assigns through the public setters."""
+    per-call comparison and casting (see the module docstring), and sends a frame of them
+    with one wake-up of viser's event loop (:meth:`frame`). ``fast``: the viser internals
+    were found; otherwise it assigns through the public setters and uses
+    ``server.atomic()`` and ``server.flush()``."""
 
     def __init__(self, server: viser.ViserServer) -> None:
+        self._server = server
         try:
             from viser import _messages
 
             self._queue = server.scene._queue_scene_message
             self._position, self._orientation = _messages.SetPositionMessage, _messages.SetOrientationMessage
+            self._buffer = server._websock_server._broadcast_buffer
+            missing = [a for a in _BUFFER_PARTS if not hasattr(self._buffer, a)]
+            if missing:
+                raise AttributeError(f"viser's message buffer lacks {missing}")
             self.fast = True
         except (ImportError, AttributeError):
             self.fast = False
+
+    @contextlib.contextmanager
+    def frame(self) -> Iterator[None]:
+        """A block whose messages clients apply together, sent as soon as it ends.
+
+        ``server.atomic()`` then ``server.flush()`` wake viser's event loop twice (the end of
+        the block, then the flush), each a thread switch that takes the GIL from the
+        caller; the fast path ends the block without a wake-up and wakes the loop once for
+        both."""
+        if not self.fast:
+            with self._server.atomic():
+                yield
+            self._server.flush()  # after the atomic block, never inside it
+            return
+        buffer = self._buffer
+        buffer.atomic_start()
+        try:
+            yield
+        finally:
+            with buffer.buffer_lock:
+                buffer.atomic_counter -= 1
+                ended = buffer.atomic_counter == 0
+            if ended:
+                try:
+                    buffer.event_loop.call_soon_threadsafe(self._wake, buffer)
+                except RuntimeError:  # the server stopped: nothing to wake
+                    pass
+
+    @staticmethod
+    def _wake(buffer: Any) -> None:
+        """On viser's event loop: a new window is ready, send it now."""
+        buffer.message_event.set()
+        buffer.flush_event.set()
 
     def _impl(self, handle: viser.FrameHandle):
         impl = getattr(handle, "_impl", None)
@@ -155,14 +201,13 @@ class SceneStream:
         if len(changed) == 0:
             return 0
         writer = self.writer
-        with self.server.atomic():
+        with writer.frame():
             for i in changed:
                 handle = self._moving_handles[i]
                 if moved[i]:
                     writer.position(handle, pos[i])
                 if turned[i]:
                     writer.wxyz(handle, quat[i])
-        self.server.flush()  # after the atomic block, never inside it
         self._sent_pos[moved] = pos[moved]
         self._sent_quat[turned] = quat[turned]
         return len(changed)

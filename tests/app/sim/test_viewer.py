@@ -14,12 +14,13 @@ import mujoco
 import numpy as np
 import pytest
 import viser
+from websockets.sync import client as ws_sync
 
 from app.sim.controllers import ActionMapControl, ModeSwitching
 from app.sim.viewer import meshes as M
 from app.sim.viewer.loop import open_viewer
 from app.sim.viewer.stream import SceneStream
-from app.sim.viewer.wire import FrameLog, watch
+from app.sim.viewer.wire import POSE_MESSAGES, SUBPROTOCOL, FrameLog, PoseTable, decode_frame, watch
 from app.sim.world import World
 from tests.conftest import REPO
 
@@ -185,32 +186,40 @@ def test_a_websocket_client_receives_pose_frames(world):
     assert {"/world/container/part0", "/world/cup/part0"} <= log.node_names  # meshes sent once, at connect
 
 
-def test_push_sends_one_atomic_block_then_flushes_and_skips_still_frames(world, monkeypatch):
+@pytest.mark.parametrize("fast", [True, False])
+def test_a_push_reaches_a_client_at_once_in_one_frame_and_a_still_one_sends_nothing(world, fast):
+    """What the client sees of :meth:`SceneStream.push`: every moved body in one frame (no
+    half-moved arm), sent at once rather than at viser's next window, which is set to 10 s
+    here so that only the push's own flush can send a frame after another; nothing for a frame where nothing
+    moved. For the fast path and for viser's public one."""
     world.reset_scene()
     server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
     try:
         stream = SceneStream(server, world)
-        events: list[str] = []
-        real_atomic, real_flush = server.atomic, server.flush
-
-        class Recorded:
-            def __enter__(self):
-                events.append("enter")
-                self._cm = real_atomic()
-                self._cm.__enter__()
-
-            def __exit__(self, *exc):
-                events.append("exit")
-                return self._cm.__exit__(*exc)
-
-        monkeypatch.setattr(server, "atomic", Recorded)
-        monkeypatch.setattr(server, "flush", lambda: (events.append("flush"), real_flush()))
-        controller = ModeSwitching()
-        for _ in range(3):
-            world.step(controller.joint_velocity(world, np.array([1.0, 0.0])))
-        assert stream.push() > 0
-        assert events == ["enter", "exit", "flush"]
-        assert stream.push() == 0 and events == ["enter", "exit", "flush"]  # nothing moved: nothing sent
+        stream.writer.fast = stream.writer.fast and fast
+        assert stream.writer.fast == fast
+        with ws_sync.connect(f"ws://127.0.0.1:{server.get_port()}", subprotocols=[SUBPROTOCOL],
+                             max_size=None, compression=None) as ws:
+            while not any(m.get("type") == "ReplayDoneMessage" for m in decode_frame(ws.recv(10))):
+                pass
+            server._websock_server._broadcast_buffer.window_duration_sec = 10.0
+            controller, table = ModeSwitching(), PoseTable()
+            for _ in range(2):  # the second: viser waits for a window after the first frame it sent
+                for _ in range(3):
+                    world.step(controller.joint_velocity(world, np.array([1.0, 0.0])))
+                pushed_at = time.monotonic()
+                bodies = stream.push()
+                assert bodies > 3
+                frame = decode_frame(ws.recv(5))
+                assert time.monotonic() - pushed_at < 2.0
+                assert len({m["name"] for m in frame if m.get("type") in POSE_MESSAGES}) == bodies  # one frame
+                table.add(frame, 0.0)
+            for name in ("link7", "hand"):
+                body = world.model.body(name).id
+                np.testing.assert_allclose(table.pose(f"/world/{name}")[0], world.data.xpos[body], atol=1e-9)
+            assert stream.push() == 0
+            with pytest.raises(TimeoutError):
+                ws.recv(0.5)
     finally:
         server.stop()
 
