@@ -65,10 +65,18 @@ class ServerPresence:
         return self
 
     def _lock_on_new_connection(self) -> None:
-        self._connection = self.engine.connect()
-        self._connection.execute(text("SELECT pg_advisory_lock(:space, :key)"),
-                                 {"space": LOCK_SPACE, "key": _key(self.id)})
-        self._connection.commit()  # a session lock: it outlives the transaction
+        """Take the lock without waiting: a server holding it already has an id with the
+        same first 32 bits (about one start in 4 billion per other server), and waiting
+        would hang this start, or the sweep, for as long as that server runs."""
+        connection = self.engine.connect()
+        taken = connection.execute(text("SELECT pg_try_advisory_lock(:space, :key)"),
+                                   {"space": LOCK_SPACE, "key": _key(self.id)}).scalar()
+        connection.commit()  # a session lock: it outlives the transaction
+        if not taken:
+            connection.close()
+            raise RuntimeError(f"another running server holds the presence lock of server id {self.id[:8]}... "
+                               "(ids that share their first 8 hex digits); start this server again for a new id")
+        self._connection = connection
 
     def keep(self) -> None:
         """Take the lock again if its connection was lost (the database restarted): until
@@ -84,7 +92,10 @@ class ServerPresence:
             except Exception:  # noqa: BLE001 - any failure: the connection is gone
                 log.warning("this server's presence lock was lost with its connection; taking it again")
             self._drop_connection()
-            self._lock_on_new_connection()
+            try:
+                self._lock_on_new_connection()
+            except RuntimeError as exc:  # taken meanwhile: this server's trials look stopped to the others
+                log.error("%s", exc)
 
     def _drop_connection(self) -> None:
         """Close the lock's connection for good (invalidated: a pooled connection keeps its

@@ -16,6 +16,7 @@ from contextlib import contextmanager
 from pathlib import Path
 
 from sqlalchemy import Engine, text
+from sqlalchemy.exc import SQLAlchemyError
 
 #: the advisory lock's key (any 64-bit number no other program on the server uses)
 START_LOCK_KEY = 0x7E1E_0957_0D15_7A27
@@ -31,8 +32,11 @@ def start_lock(engine: Engine) -> Iterator[None]:
             try:
                 yield
             finally:
-                connection.execute(text("SELECT pg_advisory_unlock(:key)"), {"key": START_LOCK_KEY})
-                connection.commit()
+                try:
+                    connection.execute(text("SELECT pg_advisory_unlock(:key)"), {"key": START_LOCK_KEY})
+                    connection.commit()
+                except SQLAlchemyError:  # the connection is gone, and its session's lock with it
+                    connection.invalidate()  # not back to the pool
         return
     database = engine.url.database
     if not database or database == ":memory:" or database.startswith("file:"):
