@@ -42,7 +42,7 @@ class SceneWatcher:
         """A copy of the latest poses."""
         with self._lock:  # the arrays are replaced on update, never changed: a shallow copy will do
             t = self._table
-            return PoseTable(dict(t.positions), dict(t.orientations), t.updated)
+            return PoseTable(dict(t.positions), dict(t.orientations), t.updated, set(t.frames))
 
     def close(self) -> None:
         try:

@@ -101,9 +101,10 @@ def fingertip_view(view: PoseTable, offset: np.ndarray) -> PoseTable:
     pose = view.pose(HAND)
     if pose is None:
         return view
-    positions = dict(view.positions)
-    positions[HAND] = pose[0] + rotation(pose[1]).apply(offset)
-    return PoseTable(positions, dict(view.orientations), view.updated)
+    positions, orientations = dict(view.positions), dict(view.orientations)
+    positions[HAND] = pose[0] + rotation(pose[1]).apply(offset)  # a node of its own, posed in the world
+    orientations[HAND] = pose[1]
+    return PoseTable(positions, orientations, view.updated)
 
 
 def finger_gap(view: PoseTable) -> float | None:

@@ -2,8 +2,10 @@
 
 :class:`SceneStream` adds the merged body meshes once, one frame node per body, as its
 :class:`~app.sim.viewer.style.ViewStyle` says, and :meth:`SceneStream.push` sends the poses
-of the bodies that moved in one ``server.atomic()`` block, then ``server.flush()`` after
-it. Pose updates take a fast path (:class:`PoseWriter`) where the installed viser allows.
+of the bodies that moved as one frame that clients apply together. Each body's node hangs
+from its nearest drawn ancestor in MuJoCo's body tree and is posed relative to it, so a
+moving arm sends one rotation per joint, not a position and a rotation per link.
+Pose updates take a fast path (:class:`PoseWriter`) where the installed viser allows.
 Node names come from the model's bodies only: the study is single-blind.
 The measurements behind both: docs/performance.md, "app/sim/viewer/stream.py".
 """
@@ -34,8 +36,9 @@ QUAT_TOL = 1e-4  # per quaternion component (about 2e-4 rad)
 
 
 class PoseSource(Protocol):
-    """What the viewer needs of a world: its compiled model and live data (after mj_forward
-    or mj_step, so ``data.xpos`` (nbody, 3) [m] and ``data.xquat`` (nbody, 4) are current)."""
+    """What the viewer needs of a world: its compiled model and live data (after mj_forward,
+    mj_step or mj_kinematics, so ``data.xpos`` (nbody, 3) [m], ``data.xquat`` (nbody, 4) and
+    ``data.xmat`` (nbody, 9) are current)."""
 
     model: mujoco.MjModel
     data: mujoco.MjData
@@ -138,36 +141,54 @@ class SceneStream:
 
     ``server``: a running :class:`viser.ViserServer`; ``source``: anything with ``model``
     and ``data`` (:class:`PoseSource`), read on every :meth:`push` from the caller's thread.
+    A body's node is ``{root}/{ancestor}/.../{body}`` through its drawn ancestors, posed
+    relative to the nearest (``parents``); the poses a client composes are the world's.
     """
 
     def __init__(self, server: viser.ViserServer, source: PoseSource, *, root: str = ROOT,
                  groups: tuple[int, ...] = VISUAL_GROUPS, set_camera: bool = True,
                  style: ViewStyle = PARTICIPANT) -> None:
         self.server, self.source, self.root, self.style = server, source, root, style
-        d = source.data
+        m, d = source.model, source.data
         # the meshes as sent: big ones simplified if the style says so (the Panda's links)
-        self.bodies: list[BodyMesh] = [simplified(b, style) for b in body_meshes(source.model, groups)]
+        bodies = [simplified(b, style) for b in body_meshes(m, groups)]
+        #: body id -> the nearest drawn ancestor's id (0, the world body: the root)
+        self.parents = drawn_parents(m, {b.body_id for b in bodies})
+        depth = {b.body_id: chain_depth(self.parents, b.body_id) for b in bodies}
+        self.bodies: list[BodyMesh] = sorted(bodies, key=lambda b: depth[b.body_id])  # parents first
+        self._names: dict[int, str] = {}
+        for body in self.bodies:
+            parent = self.parents[body.body_id]
+            self._names[body.body_id] = f"{self._names[parent] if parent else root}/{body.name}"
+        ids = np.array([b.body_id for b in self.bodies], dtype=np.int64)
+        pos, quat = relative_poses(d, ids, np.array([self.parents[i] for i in ids], dtype=np.int64))
         self.handles: dict[int, viser.FrameHandle] = {}
         with server.atomic():
             style.apply(server)
-            for body in self.bodies:
-                self.handles[body.body_id] = self._add_body(body, d.xpos[body.body_id], d.xquat[body.body_id])
+            for k, body in enumerate(self.bodies):
+                self.handles[body.body_id] = self._add_body(body, pos[k], quat[k])
         server.flush()
-        moving = [b.body_id for b in self.bodies if not b.static]
-        self.moving_ids = np.array(moving, dtype=np.int64)  # (M,) body ids sent by push()
-        self._moving_handles = [self.handles[b] for b in moving]
+        moving = [b for b in self.bodies if not b.static]
+        self.moving_ids = np.array([b.body_id for b in moving], dtype=np.int64)  # (M,) body ids sent by push()
+        self._moving_parents = np.array([self.parents[b.body_id] for b in moving], dtype=np.int64)  # (M,)
+        self._moving_handles = [self.handles[b.body_id] for b in moving]
         self.writer = PoseWriter(server)
         for handle in self._moving_handles:
             self.writer.check(handle)
-        self._sent_pos = d.xpos[self.moving_ids].copy()  # (M, 3) last poses sent
-        self._sent_quat = d.xquat[self.moving_ids].copy()  # (M, 4)
+        self._sent_pos, self._sent_quat = relative_poses(d, self.moving_ids, self._moving_parents)  # (M, 3), (M, 4)
+        # an error of a pose relative to its parent carries to every node below it: the
+        # tolerances are shared along the deepest chain, so a composed pose stays within them
+        deepest = max((depth[b.body_id] for b in moving), default=1)
+        nested = self._moving_parents != 0
+        self._pos_tol = np.where(nested, POSITION_TOL / deepest, POSITION_TOL)  # (M,) [m]
+        self._quat_tol = np.where(nested, QUAT_TOL / deepest, QUAT_TOL)  # (M,)
         # bodies whose rotation cannot be seen (the spheres of the contents) never send it
-        self._shows_turn = np.array([not b.symmetric for b in self.bodies if not b.static], dtype=bool)
+        self._shows_turn = np.array([not b.symmetric for b in moving], dtype=bool)
         if set_camera:
-            frame_task(server, *visual_bounds(source.model, d, groups))
+            frame_task(server, *visual_bounds(m, d, groups))
 
     def node_name(self, body: BodyMesh) -> str:
-        return f"{self.root}/{body.name}"
+        return self._names[body.body_id]
 
     @property
     def node_names(self) -> list[str]:
@@ -193,10 +214,9 @@ class SceneStream:
     def push(self) -> int:
         """Send the poses that changed since the last push as one atomic frame; returns
         how many bodies were updated (0: nothing sent, no flush)."""
-        d = self.source.data
-        pos, quat = d.xpos[self.moving_ids], d.xquat[self.moving_ids]
-        moved = np.abs(pos - self._sent_pos).max(axis=1) > POSITION_TOL
-        turned = (np.abs(quat - self._sent_quat).max(axis=1) > QUAT_TOL) & self._shows_turn
+        pos, quat = relative_poses(self.source.data, self.moving_ids, self._moving_parents)
+        moved = np.abs(pos - self._sent_pos).max(axis=1) > self._pos_tol
+        turned = (np.abs(quat - self._sent_quat).max(axis=1) > self._quat_tol) & self._shows_turn
         changed = np.flatnonzero(moved | turned)
         if len(changed) == 0:
             return 0
@@ -211,6 +231,50 @@ class SceneStream:
         self._sent_pos[moved] = pos[moved]
         self._sent_quat[turned] = quat[turned]
         return len(changed)
+
+
+def drawn_parents(model: mujoco.MjModel, drawn: set[int]) -> dict[int, int]:
+    """For each body in ``drawn``: its nearest ancestor in ``drawn``, or 0 (the world body)."""
+    out = {}
+    for body in drawn:
+        parent = int(model.body_parentid[body])
+        while parent != 0 and parent not in drawn:
+            parent = int(model.body_parentid[parent])
+        out[body] = parent
+    return out
+
+
+def chain_depth(parents: dict[int, int], body: int) -> int:
+    """How many nodes from the root down to ``body``, itself included (1: hangs from the root)."""
+    depth = 1
+    while (body := parents[body]) != 0:
+        depth += 1
+    return depth
+
+
+def relative_poses(data: mujoco.MjData, ids: np.ndarray, parents: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Poses of bodies ``ids`` (M,) in the frames of bodies ``parents`` (M,), from ``data.xpos``,
+    ``xquat`` and ``xmat``: positions (M, 3) [m] and quaternions (M, 4) (w, x, y, z). Body 0,
+    the world, is at the origin unrotated, so a body whose parent is 0 gets its world pose.
+    Matrix products, not elementwise quaternion algebra: a few numpy calls at each frame."""
+    offsets = data.xpos[ids] - data.xpos[parents]  # (M, 3) in the world
+    positions = np.matmul(offsets[:, None, :], data.xmat[parents].reshape(-1, 3, 3))[:, 0, :]  # R_parent^T d
+    inverse = data.xquat[parents] * _CONJUGATE
+    left = (inverse @ _HAMILTON).reshape(-1, 4, 4)  # (M, 4, 4): q -> inverse q
+    return positions, np.matmul(left, data.xquat[ids][:, :, None])[:, :, 0]
+
+
+def multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton products a b of quaternions (M, 4) (w, x, y, z)."""
+    aw, ax, ay, az = a.T
+    bw, bx, by, bz = b.T
+    return np.stack([aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
+                     aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw], axis=1)
+
+
+_CONJUGATE = np.array([1.0, -1.0, -1.0, -1.0])
+#: (4, 16): a @ _HAMILTON, reshaped (4, 4), is the matrix of q -> a q
+_HAMILTON = np.stack([multiply(np.eye(4)[[j]].repeat(4, 0), np.eye(4)).T for j in range(4)]).reshape(4, 16)
 
 
 def simplified(body: BodyMesh, style: ViewStyle) -> BodyMesh:

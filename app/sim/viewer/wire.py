@@ -71,6 +71,11 @@ class FrameLog:
             if m.get("type") == "ReplayDoneMessage":
                 self.live, self.replay_done_at = True, t
 
+    @property
+    def posed_leaves(self) -> set[str]:
+        """The last parts of :attr:`posed_names` (``link7`` for ``/world/link0/.../link7``)."""
+        return {name.rpartition("/")[2] for name in self.posed_names}
+
     def pose_frames_per_s(self, start: float, end: float) -> float:
         """Frames carrying pose updates that arrived in [start, end] (time.monotonic()), per second."""
         n = sum(1 for t, k in zip(self.arrivals, self.pose_counts) if k and start <= t <= end)
@@ -79,19 +84,23 @@ class FrameLog:
 
 @dataclass
 class PoseTable:
-    """The latest pose of each scene node a client was sent, as the page shows it:
-    ``positions`` name -> (3,) [m] and ``orientations`` name -> (4,) quaternion (w, x, y,
-    z), relative to the node's parent (the stream's bodies hang from ``/world``, which
-    has no pose of its own). ``updated`` [s, monotonic]: arrival of the last update."""
+    """The latest pose of each scene node a client was sent: ``positions`` name -> (3,) [m]
+    and ``orientations`` name -> (4,) quaternion (w, x, y, z), relative to the node's parent
+    (``/world`` has no pose of its own; a body hangs from its drawn ancestors, so the hand
+    is ``/world/link0/.../link7/hand``). :meth:`pose` composes them into the pose the page
+    shows. ``updated`` [s, monotonic]: arrival of the last update."""
 
     positions: dict[str, np.ndarray] = field(default_factory=dict)
     orientations: dict[str, np.ndarray] = field(default_factory=dict)
     updated: float | None = None
+    frames: set[str] = field(default_factory=set)  # frame nodes created (posed at viser's default until sent)
 
     def add(self, messages: list[dict[str, Any]], t: float) -> None:
         for m in messages:
             kind = m.get("type")
-            if kind == "SetPositionMessage":
+            if kind == "FrameMessage" and isinstance(m.get("name"), str):
+                self.frames.add(m["name"])
+            elif kind == "SetPositionMessage":
                 self.positions[m["name"]] = np.asarray(m["position"], dtype=np.float64)
                 self.updated = t
             elif kind == "SetOrientationMessage":
@@ -99,10 +108,46 @@ class PoseTable:
                 self.updated = t
 
     def pose(self, name: str) -> tuple[np.ndarray, np.ndarray] | None:
-        """(position (3,), wxyz (4,)) of node ``name``, or None before both were received."""
-        if name not in self.positions or name not in self.orientations:
+        """(position (3,) [m], wxyz (4,)) of a node in the world, composed through its
+        ancestors, or None before the node was created or sent a pose. ``name``: its path, or
+        ``{root}/{body}`` for a body nested deeper (``/world/hand``). A node or an ancestor
+        sent only one half of its pose keeps viser's default for the other (at the origin,
+        unrotated), as the page does."""
+        path = self.resolve(name)
+        if path is None:
             return None
-        return self.positions[name].copy(), self.orientations[name].copy()
+        position, wxyz = np.zeros(3), np.array([1.0, 0.0, 0.0, 0.0])
+        parts = path.strip("/").split("/")
+        for k in range(len(parts), 0, -1):  # from the node up: world = parent * relative
+            node = "/" + "/".join(parts[:k])
+            rel_p, rel_q = self.positions.get(node, np.zeros(3)), self.orientations.get(node)
+            position = rel_p + (_rotate(rel_q, position) if rel_q is not None else position)
+            wxyz = _multiply(rel_q, wxyz) if rel_q is not None else wxyz
+        return position, wxyz
+
+    def resolve(self, name: str) -> str | None:
+        """The path of the node ``name`` names: itself if it is known, else the one
+        node under the same root whose last part is the same (None: none or several)."""
+        if name in self.positions or name in self.orientations or name in self.frames:
+            return name
+        root, _, leaf = name.rpartition("/")
+        found = {n for n in (*self.positions, *self.orientations, *self.frames)
+                 if n.startswith(root + "/") and n.rpartition("/")[2] == leaf}
+        return found.pop() if len(found) == 1 else None
+
+
+def _multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The Hamilton product a b of quaternions (4,) (w, x, y, z)."""
+    aw, ax, ay, az = a
+    bw, bx, by, bz = b
+    return np.array([aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
+                     aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw])
+
+
+def _rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """v (3,) rotated by the unit quaternion q (4,) (w, x, y, z)."""
+    t = 2.0 * np.cross(q[1:], v)
+    return v + q[0] * t + np.cross(q[1:], t)
 
 
 def _collect_strings(value: Any, out: set[str]) -> None:

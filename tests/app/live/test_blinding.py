@@ -61,7 +61,7 @@ def test_a_map_driven_session_names_no_map(noah_map):
                 time.sleep(0.1)
         thread.join(10)
         channel.close()
-    assert "/world/hand" in log.posed_names  # the map moved the arm on the page
+    assert "link7" in log.posed_leaves  # the map moved the arm on the page
     assert all(set(s) == {"type", "t_left", "subtasks", "mode", "latency_ms", "running", "paused", "clock", "last_end",
                                      "waiting_for"}
                for s in statuses)

@@ -71,7 +71,8 @@ def test_the_websocket_is_relayed_with_the_viser_subprotocol(base, sessions):
                     raw = await asyncio.wait_for(ws.recv(), 5)
                     assert isinstance(raw, bytes)
                     log.add(decode_frame(raw), time.monotonic())
-                assert {"MeshMessage", "ReplayDoneMessage"} <= log.types and "/world/hand" in log.node_names
+                assert {"MeshMessage", "ReplayDoneMessage"} <= log.types
+                assert any(n.endswith("/hand") for n in log.node_names)
                 # client -> server: a camera update reaches the session's viser server
                 await ws.send(msgspec.msgpack.encode({
                     "type": "ViewerCameraMessage", "wxyz": [1.0, 0.0, 0.0, 0.0], "position": [1.5, -2.0, 1.25],

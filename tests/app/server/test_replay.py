@@ -124,7 +124,7 @@ def test_a_completed_trial_replays_from_its_samples(server):
         assert at["i"] == i and at["q"] == pytest.approx(track.q[i].tolist(), abs=1e-9)
         # the view shows the arm where the stored joints put it at that time
         poses = view_poses(server, body["view"], 2.0)
-        assert poses.positions["/world/hand"] == pytest.approx(hand_position(track.q[i]), abs=2e-4)
+        assert poses.pose("/world/hand")[0] == pytest.approx(hand_position(track.q[i]), abs=2e-4)
         assert poses.positions["/world/cup"] == pytest.approx(track.cup_pos[i], abs=2e-4)
         assert not np.allclose(track.q[i], track.q[0], atol=1e-3)  # the stick moved the arm
 

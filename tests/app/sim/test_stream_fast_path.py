@@ -11,7 +11,7 @@ import viser
 import websockets
 
 from app.sim.controllers import ModeSwitching
-from app.sim.viewer.stream import PoseWriter, SceneStream
+from app.sim.viewer.stream import POSITION_TOL, QUAT_TOL, PoseWriter, SceneStream
 from app.sim.viewer.wire import SUBPROTOCOL, PoseTable, decode_frame
 from app.sim.world import World
 
@@ -56,12 +56,14 @@ def test_both_paths_leave_the_same_scene_for_a_new_client(world, fast):
         server.stop()
     for name in ("hand", "link7", "left_finger"):
         body = world.model.body(name).id
-        pos, wxyz = table.pose(f"/world/{name}")
-        np.testing.assert_allclose(pos, world.data.xpos[body], atol=1e-9)
-        np.testing.assert_allclose(wxyz, world.data.xquat[body], atol=1e-9)
-        handle = stream.handles[body]
-        np.testing.assert_allclose(handle.position, world.data.xpos[body], atol=1e-9)  # the handle's state too
-        np.testing.assert_allclose(handle.wxyz, world.data.xquat[body], atol=1e-9)
+        pos, wxyz = table.pose(f"/world/{name}")  # composed through the arm's links
+        np.testing.assert_allclose(pos, world.data.xpos[body], atol=POSITION_TOL)
+        np.testing.assert_allclose(wxyz, world.data.xquat[body], atol=QUAT_TOL)
+        handle, node = stream.handles[body], table.resolve(f"/world/{name}")
+        assert node is not None and node.count("/") > 2  # nested under the links
+        np.testing.assert_allclose(handle.position, table.positions[node], atol=1e-9)  # the handle's state too
+        if node in table.orientations:
+            np.testing.assert_allclose(handle.wxyz, table.orientations[node], atol=1e-9)
 
 
 def test_a_handle_without_the_expected_state_falls_back_to_the_setters():

@@ -19,7 +19,7 @@ from websockets.sync import client as ws_sync
 from app.sim.controllers import ActionMapControl, ModeSwitching
 from app.sim.viewer import meshes as M
 from app.sim.viewer.loop import open_viewer
-from app.sim.viewer.stream import SceneStream
+from app.sim.viewer.stream import POSITION_TOL, SceneStream
 from app.sim.viewer.wire import POSE_MESSAGES, SUBPROTOCOL, FrameLog, PoseTable, decode_frame, watch
 from app.sim.world import World
 from tests.conftest import REPO
@@ -181,8 +181,9 @@ def test_a_websocket_client_receives_pose_frames(world):
         server.stop()
     assert {"MeshMessage", "SetPositionMessage", "SetOrientationMessage"} <= log.types
     assert log.pose_frames_per_s(start, end) > 30  # 60 Hz pushes; the bench checks >= 55 on a quiet machine
-    assert {"/world/hand", "/world/link7", "/world/left_finger"} <= log.posed_names  # the arm moved
-    assert not {"/world/container", "/world/bin", "/world/link0", "/world/world"} & log.posed_names  # static
+    assert {"link1", "link4", "link7"} <= log.posed_leaves  # the arm moved, each link relative to the one before
+    assert "hand" not in log.posed_leaves  # it rides on link7: the client composes its pose
+    assert not {"container", "bin", "link0", "world"} & log.posed_leaves  # static
     assert {"/world/container/part0", "/world/cup/part0"} <= log.node_names  # meshes sent once, at connect
 
 
@@ -200,23 +201,26 @@ def test_a_push_reaches_a_client_at_once_in_one_frame_and_a_still_one_sends_noth
         assert stream.writer.fast == fast
         with ws_sync.connect(f"ws://127.0.0.1:{server.get_port()}", subprotocols=[SUBPROTOCOL],
                              max_size=None, compression=None) as ws:
-            while not any(m.get("type") == "ReplayDoneMessage" for m in decode_frame(ws.recv(10))):
-                pass
+            table = PoseTable()  # the scene as sent at connect, then as the pushes change it
+            replayed: list = []
+            while not any(m.get("type") == "ReplayDoneMessage" for m in replayed):
+                replayed = decode_frame(ws.recv(10))
+                table.add(replayed, 0.0)
             server._websock_server._broadcast_buffer.window_duration_sec = 10.0
-            controller, table = ModeSwitching(), PoseTable()
+            controller = ModeSwitching()
             for _ in range(2):  # the second: viser waits for a window after the first frame it sent
                 for _ in range(3):
                     world.step(controller.joint_velocity(world, np.array([1.0, 0.0])))
                 pushed_at = time.monotonic()
                 bodies = stream.push()
-                assert bodies > 3
+                assert bodies >= 3
                 frame = decode_frame(ws.recv(5))
                 assert time.monotonic() - pushed_at < 2.0
                 assert len({m["name"] for m in frame if m.get("type") in POSE_MESSAGES}) == bodies  # one frame
                 table.add(frame, 0.0)
             for name in ("link7", "hand"):
                 body = world.model.body(name).id
-                np.testing.assert_allclose(table.pose(f"/world/{name}")[0], world.data.xpos[body], atol=1e-9)
+                np.testing.assert_allclose(table.pose(f"/world/{name}")[0], world.data.xpos[body], atol=POSITION_TOL)
             assert stream.push() == 0
             with pytest.raises(TimeoutError):
                 ws.recv(0.5)
@@ -242,7 +246,7 @@ def test_a_map_driven_page_names_no_map(world, noah_map):
         thread.join(10)
     finally:
         server.stop()
-    assert "/world/hand" in log.posed_names
+    assert "link7" in log.posed_leaves
     assert "Reset arm" in log.strings  # the page's labels are among the strings checked
     assert not _words(log.strings | log.node_names) & BLIND_WORDS
 
