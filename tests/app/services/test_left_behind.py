@@ -18,8 +18,10 @@ def start_a_trial(database, flow: Flow, participant_id: int) -> int:
     """Walk to the first trial and start it (on ``flow``'s server); its id."""
     while True:
         where, _ = where_now(database, flow, participant_id)
-        if where.step.kind == "trial":
-            return run_step(database, participant_id, lambda db, p: flow.start_trial(db, p, where.step.id)).trial_id
+        step = where.step
+        assert step is not None  # the short protocol has a trial before its end
+        if step.kind == "trial":
+            return run_step(database, participant_id, lambda db, p: flow.start_trial(db, p, step.id)).trial_id
         run_step(database, participant_id, next_step(flow, where))
 
 
