@@ -134,9 +134,16 @@ def test_a_warm_worker_serves_the_next_session_at_once_and_is_replaced(database,
         with StickFeeder(channel, lambda t: (1.0, 0.0)):
             channel.receive(PAGE_READY)
             wait_until(lambda: not hub.status_of(participant_id)["running"], TRAINING_S + 10, "the trial to end")
-        hub.settle()
-        with database.session() as s:  # what the warm worker reported went to this participant
-            assert storage.get_trial(s, trial_id=trial_id).status is storage.TrialStatus.completed
+
+        def stored_status() -> storage.TrialStatus:
+            hub.settle()
+            with database.session() as s:
+                return storage.get_trial(s, trial_id=trial_id).status
+
+        # what the warm worker reported went to this participant; the end may come in the
+        # worker's next batch after the status that shows it (seen once on a loaded CI machine)
+        wait_until(lambda: stored_status() is storage.TrialStatus.completed, 10, "the trial stored as completed")
+        with database.session() as s:
             assert storage.count_samples(s, trial_id=trial_id) > 0.75 * 60 * TRAINING_S
         wait_until(lambda: "trial_end" in stored_kinds(database, participant_id), 5, "the live events stored")
         spare = hub.warm._ready[0]
