@@ -8,6 +8,9 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 DATA=${DATA:-../shared/data/robottasks9}
 MAPS=${MAPS:?set MAPS to a folder for the trained maps (kept between parts)}
+# the parts record MAPS (and their plots' paths): a path relative to the checkout keeps
+# this machine's layout out of the results
+case "$MAPS" in /*) echo "paper-way-grid.sh: give MAPS relative to the checkout (e.g. ../paper-grid/maps), not $MAPS" >&2; exit 2;; esac
 TASKS=${TASKS:-bottle2shelf openbox platestandingtolying pouring scoop}
 VARIANTS=${VARIANTS:-scl ae ae_loss noah noah_loss}
 PARTS=docs/results/paper-way/parts
