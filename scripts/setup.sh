@@ -9,5 +9,5 @@ command -v "$PYTHON" >/dev/null || PYTHON=python3
 [ -x .venv/bin/python ] || "$PYTHON" -m venv .venv
 .venv/bin/python -m pip install -q --upgrade pip
 .venv/bin/python -m pip install -q "torch==2.13.0"
-.venv/bin/python -m pip install -q -e ".[test,bench,ray]"
+.venv/bin/python -m pip install -q -e ".[test,bench,ray,robot]"
 echo "teleop-study installed in .venv (activate with: . .venv/bin/activate)"

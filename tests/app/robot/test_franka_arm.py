@@ -1,0 +1,200 @@
+"""The robot backend against franky-sim: commands reach the arm, and every safety rule holds
+as the robot measures it (velocities, the stop on release, the box, a lost robot)."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+
+import numpy as np
+import pytest
+
+from app.robot.errors import RobotUnavailableError
+from app.robot.franka import FrankaArm
+from app.robot.safety import SafetyLimits
+from app.sim.ik import dls_velocity, site_jacobian
+from app.sim.robot import HOME
+
+pytestmark = pytest.mark.timeout(120)
+
+STILL = 0.02  # rad/s: every joint slower than this is "stopped"
+
+
+def drive(arm: FrankaArm, seconds: float, command: Callable[[FrankaArm], np.ndarray],
+          after_step: Callable[[FrankaArm], None] | None = None, measure: bool = True) -> list[np.ndarray]:
+    """Step ``arm`` at its control rate in real time for ``seconds``; returns the measured
+    joint velocities (7,) [rad/s] after each step (``measure``)."""
+    measured = []
+    next_tick = time.monotonic()
+    for _ in range(int(round(seconds / arm.dt))):
+        arm.step(command(arm))
+        if measure:
+            measured.append(np.asarray(arm.robot.current_joint_velocities))
+        if after_step is not None:
+            after_step(arm)
+        next_tick += arm.dt
+        time.sleep(max(0.0, next_tick - time.monotonic()))
+    return measured
+
+
+def joint(index: int, speed: float) -> Callable[[FrankaArm], np.ndarray]:
+    v = np.zeros(7)
+    v[index] = speed
+    return lambda arm: v
+
+
+def test_a_command_moves_the_arm_no_faster_than_the_limit(franky_sim):
+    limits = SafetyLimits(max_joint_velocity=0.3)
+    arm = FrankaArm(franky_sim.host, limits)
+    try:
+        arm.enabled = True
+        q0 = arm.joint_positions()
+        speeds = np.abs(drive(arm, 1.5, joint(0, 1.0)))  # asks for 1 rad/s
+        moved = arm.joint_positions() - q0
+        assert arm.fault is None
+        assert speeds.max() <= 0.3 * 1.05, speeds.max()
+        assert speeds[:, 0].max() >= 0.3 * 0.9  # it reached the limit ...
+        # ... on joint 1 alone (franky-sim's clock runs behind the wall's on a loaded machine,
+        # so the distance is checked against the robot's own speeds, not the wall time)
+        assert moved[0] > 0.1 and np.abs(moved[1:]).max() < 0.01
+    finally:
+        arm.close()
+
+
+def test_nothing_moves_while_the_enabling_button_is_up(franky_sim):
+    arm = FrankaArm(franky_sim.host)
+    try:
+        q0 = arm.joint_positions()
+        drive(arm, 1.0, joint(1, 0.3))
+        assert np.abs(arm.joint_positions() - q0).max() < 1e-3
+        assert np.all(arm.last_command == 0)
+    finally:
+        arm.close()
+
+
+def robot_time(arm: FrankaArm) -> float:
+    """The robot's own clock [s]: franky-sim's runs slower than the wall's when the machine
+    is loaded, and a stop is a matter of the robot's dynamics."""
+    return float(arm.robot.state.time.to_sec())
+
+
+def test_released_the_arm_stops_within_100_ms(franky_sim):
+    """Joint 2 has the Panda's lowest acceleration limit: its stop is the slowest."""
+    arm = FrankaArm(franky_sim.host)
+    try:
+        arm.enabled = True
+        drive(arm, 1.0, joint(1, 0.3))
+        assert np.abs(arm.robot.current_joint_velocities[1]) > 0.25
+        released = robot_time(arm)
+        arm.enabled = False
+        stopped_at = None
+
+        def watch(a: FrankaArm) -> None:
+            nonlocal stopped_at
+            if stopped_at is None and np.abs(np.asarray(a.robot.current_joint_velocities)).max() < STILL:
+                stopped_at = robot_time(a)
+
+        drive(arm, 0.5, joint(1, 0.3), after_step=watch)
+        assert stopped_at is not None and stopped_at - released <= 0.1, (
+            None if stopped_at is None else stopped_at - released)
+    finally:
+        arm.close()
+
+
+def test_the_hand_slows_at_the_workspace_box_and_never_leaves_it(franky_sim):
+    probe = FrankaArm(franky_sim.host)
+    start, _ = probe.ee_pose()
+    probe.close()
+    top = start[2] + 0.08  # the box's top face 8 cm above the hand
+    limits = SafetyLimits(workspace_upper=(0.8, 0.6, float(top)), slow_margin_m=0.05)
+    arm = FrankaArm(franky_sim.host, limits)
+    heights = []
+    try:
+        arm.enabled = True
+
+        def upward(a: FrankaArm) -> np.ndarray:  # straight up at 0.2 m/s, as mode switching would
+            jac = site_jacobian(a.model, a.data, a.ee_site, a.arm_dof_adr)
+            return dls_velocity(jac, np.array([0.0, 0.0, 0.2, 0.0, 0.0, 0.0]))
+
+        drive(arm, 3.0, upward, after_step=lambda a: heights.append(a.ee_pose()[0][2]))
+        assert arm.fault is None
+        assert max(heights) <= top + 0.002, max(heights) - top
+        assert heights[-1] >= top - 0.01  # it did go up to the face, slowing
+    finally:
+        arm.close()
+
+
+def test_the_reset_takes_the_arm_slowly_to_the_start_pose(franky_sim):
+    arm = FrankaArm(franky_sim.host)
+    try:
+        arm.enabled = True
+        drive(arm, 1.0, joint(0, 0.3))
+        arm.reset_arm()
+        speeds = []
+        deadline = time.monotonic() + 30.0
+        while arm.is_resetting and time.monotonic() < deadline:
+            speeds.extend(drive(arm, arm.dt, joint(0, 0.3)))  # the participant's stick is ignored meanwhile
+        assert not arm.is_resetting and arm.fault is None
+        np.testing.assert_allclose(arm.joint_positions(), HOME, atol=0.01)
+        assert np.abs(speeds).max() <= 0.3
+    finally:
+        arm.close()
+
+
+def test_the_gripper_closes_and_opens_while_the_loop_runs_on(franky_sim):
+    arm = FrankaArm(franky_sim.host)
+    try:
+        opened = arm.gripper_opening()
+        arm.toggle_gripper()
+        durations = []
+
+        def timed(a: FrankaArm) -> np.ndarray:
+            return np.zeros(7)
+
+        t = time.monotonic()
+        for _ in range(120):  # 2 s
+            started = time.perf_counter()
+            arm.step(timed(arm))
+            durations.append(time.perf_counter() - started)
+            time.sleep(arm.dt)
+            if arm.gripper_opening() < 0.01:
+                break
+        assert arm.gripper_opening() < 0.01, arm.gripper_opening()
+        assert max(durations) < 0.02  # a step never waits on the gripper
+        arm.toggle_gripper()
+        drive(arm, 2.0, lambda a: np.zeros(7))
+        assert arm.gripper_opening() > opened - 0.005
+        assert time.monotonic() - t < 10
+    finally:
+        arm.close()
+
+
+def test_a_lost_robot_is_reported_and_nothing_more_is_sent(franky_sim):
+    arm = FrankaArm(franky_sim.host)
+    try:
+        arm.enabled = True
+        drive(arm, 0.5, joint(0, 0.2))
+        franky_sim.kill()
+        deadline = time.monotonic() + 10.0
+        while arm.fault is None and time.monotonic() < deadline:
+            drive(arm, 0.1, joint(0, 0.2), measure=False)
+        assert arm.fault is not None
+        assert np.all(arm.last_command == 0)
+    finally:
+        arm.close()
+
+
+def test_no_robot_at_the_host_says_so_at_start():
+    with pytest.raises(RobotUnavailableError, match="no Franka answers at '127.0.0.97'"):
+        FrankaArm("127.0.0.97")
+
+
+def test_a_robot_another_program_holds_is_reported_not_waited_on(franky_sim):
+    holder = FrankaArm(franky_sim.host)
+    try:
+        started = time.monotonic()
+        with pytest.raises(RobotUnavailableError, match="no other program is connected"):
+            FrankaArm(franky_sim.host, connect_timeout_s=3.0)
+        assert time.monotonic() - started < 6.0
+    finally:
+        holder.close()
