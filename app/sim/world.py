@@ -40,6 +40,20 @@ class WorldConfig:
     min_reset_s: float = 0.4
 
 
+def check_joint_velocity(joint_velocity: np.ndarray) -> np.ndarray:
+    """A joint-velocity command as a (7,) float array [rad/s], or CommandError saying what
+    is wrong (the simulated world and a real arm refuse the same commands)."""
+    try:
+        v = np.asarray(joint_velocity, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise CommandError(f"joint velocity must be 7 numbers, got {joint_velocity!r}") from exc
+    if v.shape != (7,):
+        raise CommandError(f"joint velocity must have shape (7,), got {v.shape}")
+    if not np.isfinite(v).all():
+        raise CommandError("joint velocity contains NaN or infinite values")
+    return v
+
+
 def min_jerk(s: float) -> float:
     """Minimum-jerk time scaling: 0 -> 0, 1 -> 1, zero velocity and acceleration at both ends."""
     s = min(max(s, 0.0), 1.0)
@@ -146,15 +160,7 @@ class World:
 
     def check_velocity(self, joint_velocity: np.ndarray) -> np.ndarray:
         """The command as a (7,) float array, or CommandError saying what is wrong."""
-        try:
-            v = np.asarray(joint_velocity, dtype=np.float64)
-        except (TypeError, ValueError) as exc:
-            raise CommandError(f"joint velocity must be 7 numbers, got {joint_velocity!r}") from exc
-        if v.shape != (7,):
-            raise CommandError(f"joint velocity must have shape (7,), got {v.shape}")
-        if not np.isfinite(v).all():
-            raise CommandError("joint velocity contains NaN or infinite values")
-        return v
+        return check_joint_velocity(joint_velocity)
 
     def step(self, joint_velocity: np.ndarray) -> None:
         """One control step with joint velocities [rad/s] (ignored during the arm reset)."""
