@@ -28,6 +28,7 @@ from app.sim.viewer.meshes import (
     cluster,
     visual_bounds,
 )
+from app.sim.viewer.quaternions import multiply
 from app.sim.viewer.style import PARTICIPANT, ViewStyle
 
 ROOT = "/world"
@@ -262,14 +263,6 @@ def relative_poses(data: mujoco.MjData, ids: np.ndarray, parents: np.ndarray) ->
     inverse = data.xquat[parents] * _CONJUGATE
     left = (inverse @ _HAMILTON).reshape(-1, 4, 4)  # (M, 4, 4): q -> inverse q
     return positions, np.matmul(left, data.xquat[ids][:, :, None])[:, :, 0]
-
-
-def multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Hamilton products a b of quaternions (M, 4) (w, x, y, z)."""
-    aw, ax, ay, az = a.T
-    bw, bx, by, bz = b.T
-    return np.stack([aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
-                     aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw], axis=1)
 
 
 _CONJUGATE = np.array([1.0, -1.0, -1.0, -1.0])

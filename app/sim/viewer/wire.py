@@ -25,6 +25,8 @@ import viser
 import websockets
 import zstandard
 
+from app.sim.viewer.quaternions import multiply, rotate
+
 #: the subprotocol viser's server accepts: its own version, or it closes the connection
 SUBPROTOCOL = f"viser-v{viser.__version__}"
 POSE_MESSAGES = frozenset({"SetPositionMessage", "SetOrientationMessage"})
@@ -121,8 +123,8 @@ class PoseTable:
         for k in range(len(parts), 0, -1):  # from the node up: world = parent * relative
             node = "/" + "/".join(parts[:k])
             rel_p, rel_q = self.positions.get(node, np.zeros(3)), self.orientations.get(node)
-            position = rel_p + (_rotate(rel_q, position) if rel_q is not None else position)
-            wxyz = _multiply(rel_q, wxyz) if rel_q is not None else wxyz
+            position = rel_p + (rotate(rel_q, position) if rel_q is not None else position)
+            wxyz = multiply(rel_q, wxyz) if rel_q is not None else wxyz
         return position, wxyz
 
     def resolve(self, name: str) -> str | None:
@@ -134,20 +136,6 @@ class PoseTable:
         found = {n for n in (*self.positions, *self.orientations, *self.frames)
                  if n.startswith(root + "/") and n.rpartition("/")[2] == leaf}
         return found.pop() if len(found) == 1 else None
-
-
-def _multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """The Hamilton product a b of quaternions (4,) (w, x, y, z)."""
-    aw, ax, ay, az = a
-    bw, bx, by, bz = b
-    return np.array([aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
-                     aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw])
-
-
-def _rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """v (3,) rotated by the unit quaternion q (4,) (w, x, y, z)."""
-    t = 2.0 * np.cross(q[1:], v)
-    return v + q[0] * t + np.cross(q[1:], t)
 
 
 def _collect_strings(value: Any, out: set[str]) -> None:
