@@ -20,7 +20,7 @@ import mujoco
 import numpy as np
 
 from app.robot.errors import RobotFaultError, RobotUnavailableError
-from app.robot.safety import SafetyLimits, limit_joint_velocity, workspace_factor
+from app.robot.safety import SafetyLimits, limit_joint_velocity, velocity_caps, workspace_factor
 from app.sim.ik import site_jacobian
 from app.sim.robot import ARM_JOINTS, EE_SITE, HOME, panda_spec
 from app.sim.world import JOINT_MARGIN, WorldConfig, check_joint_velocity
@@ -32,7 +32,7 @@ GRIPPER_FORCE = 20.0  # N, the grasp's force (the Franka Hand: up to 70 N)
 #: a grasp succeeds on anything between fully closed and this much wider [m]
 GRIPPER_EPSILON_OUTER = 0.08
 #: the participant's reset: the motion's fractions of the robot's velocity, acceleration and
-#: jerk limits (the velocity's is lowered further to keep within max_joint_velocity)
+#: jerk limits (the velocity's lowered further to keep within max_joint_velocity)
 RESET_DYNAMICS = (0.08, 0.2, 0.1)
 PANDA_FASTEST_JOINT = 2.61  # rad/s, joints 5 to 7
 #: the reset is over when its motion has ended and the joints are this close to the start
@@ -79,7 +79,11 @@ class FrankaArm:
         self._fingers = np.array([m.joint("finger_joint1").qposadr[0], m.joint("finger_joint2").qposadr[0]])
         ranges = np.array([j.range for j in joints])
         self.lower, self.upper = ranges[:, 0] + JOINT_MARGIN, ranges[:, 1] - JOINT_MARGIN
-        self.velocity_limits = np.full(7, limits.max_joint_velocity)
+        #: (7,) rad/s: the velocity targets that keep the motion under max_joint_velocity
+        self.velocity_limits = velocity_caps(
+            limits.max_joint_velocity,
+            np.asarray(self.robot.joint_acceleration_limit.get()) * limits.acceleration_factor,
+            np.asarray(self.robot.joint_jerk_limit.get()) * limits.jerk_factor)
         self.ee_site = m.site(EE_SITE).id
         self.home = np.array(HOME)
         self.dt = 1.0 / config.control_hz  # control period [s]
@@ -111,8 +115,8 @@ class FrankaArm:
 
         def connect() -> None:
             try:
-                # the robot's own limits here; each motion carries its factor (a gentle
-                # motion, a quick stop)
+                # the robot's own limits; each motion carries its acceleration and jerk
+                # factors (a gentle motion, a quick stop)
                 robot = franky.Robot(
                     host, realtime_config=franky.RealtimeConfig.Enforce if realtime else franky.RealtimeConfig.Ignore)
                 gripper = franky.Gripper(host)
@@ -155,7 +159,7 @@ class FrankaArm:
         """The velocity the safety rules let through [rad/s], from the measured state."""
         if not self.enabled:
             return np.zeros(7)
-        v = limit_joint_velocity(np.array(joint_velocity, dtype=np.float64), self.limits.max_joint_velocity)
+        v = limit_joint_velocity(np.array(joint_velocity, dtype=np.float64), self.velocity_limits)
         q = self._q
         v[((q <= self.lower) & (v < 0)) | ((q >= self.upper) & (v > 0))] = 0.0  # no joint past its range
         linear = site_jacobian(self.model, self.data, self.ee_site, self.arm_dof_adr)[:3] @ v
@@ -166,7 +170,8 @@ class FrankaArm:
         """A velocity motion to ``v`` [rad/s], held ``hold_s``; ``stop``: at the stop's dynamics."""
         franky, limits = self._franky, self.limits
         hold = franky.Duration(max(1, int(round(limits.hold_s * 1000))))
-        factor = franky.RelativeDynamicsFactor(*(limits.stop_dynamics_factor if stop else limits.dynamics_factor))
+        factor = (franky.RelativeDynamicsFactor(1.0, limits.stop_acceleration_factor, limits.stop_jerk_factor) if stop
+                  else franky.RelativeDynamicsFactor(1.0, limits.acceleration_factor, limits.jerk_factor))
         self.robot.move(franky.JointVelocityMotion(v.tolist(), duration=hold, relative_dynamics_factor=factor),
                         asynchronous=True)
         self.last_command = v
@@ -225,7 +230,7 @@ class FrankaArm:
                 and np.abs(np.asarray(self.robot.state.q_d) - self.home).max() > TARGET_REACHED):
             return
         elif self._reset == "waiting":
-            velocity = min(RESET_DYNAMICS[0], self.limits.max_joint_velocity / PANDA_FASTEST_JOINT)
+            velocity = min(RESET_DYNAMICS[0], 0.8 * self.limits.max_joint_velocity / PANDA_FASTEST_JOINT)
             factor = franky.RelativeDynamicsFactor(velocity, *RESET_DYNAMICS[1:])
             self.robot.move(franky.JointMotion(franky.JointState(self.home.tolist()), relative_dynamics_factor=factor),
                             asynchronous=True)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from app.robot.safety import SafetyLimits, inside, limit_joint_velocity, workspace_factor
+from app.robot.safety import SafetyLimits, inside, limit_joint_velocity, velocity_caps, workspace_factor
 
 LOWER, UPPER = np.array([0.0, -0.5, 0.0]), np.array([1.0, 0.5, 1.0])
 
@@ -17,6 +17,18 @@ def test_a_fast_command_is_scaled_to_the_limit_with_its_direction_kept():
     np.testing.assert_allclose(out / np.linalg.norm(out), v / np.linalg.norm(v))
     slow = np.full(7, 0.1)
     np.testing.assert_array_equal(limit_joint_velocity(slow, 0.3), slow)
+
+
+def test_each_joint_keeps_to_its_own_cap():
+    caps = np.array([0.2, 0.3, 0.3, 0.3, 0.3, 0.3, 0.3])
+    out = limit_joint_velocity(np.array([0.3, 0.3, 0, 0, 0, 0, 0]), caps)
+    np.testing.assert_allclose(out[:2], [0.2, 0.2])  # joint 1 at its cap, the direction kept
+
+
+def test_the_caps_leave_room_for_the_generator_overshoot():
+    caps = velocity_caps(0.3, np.full(7, 7.5), np.full(7, 750.0))
+    np.testing.assert_allclose(caps, 0.3 - 7.5 ** 2 / 1500)
+    assert np.all(velocity_caps(0.3, np.full(7, 20.0), np.full(7, 100.0)) == 0.15)  # at least half
 
 
 def test_the_box_slows_motion_toward_a_face_and_stops_it_there():
@@ -46,7 +58,8 @@ def test_inside_counts_the_faces():
 
 @pytest.mark.parametrize("kwargs, word", [
     ({"max_joint_velocity": 0.0}, "max_joint_velocity"),
-    ({"dynamics_factor": (0.1, 1.5, 0.1)}, "dynamics_factor"),
+    ({"acceleration_factor": 1.5}, "acceleration_factor"),
+    ({"stop_jerk_factor": 0.0}, "stop_jerk_factor"),
     ({"workspace_lower": (0.5, 0.0, 0.0), "workspace_upper": (0.4, 1.0, 1.0)}, "lower < upper"),
     ({"slow_margin_m": -0.1}, "slow_margin_m"),
     ({"hold_s": 2.0}, "hold_s"),
