@@ -44,6 +44,8 @@ class InputSnapshot:
     """What the loop reads per control step.
 
     stick: (2,) last accepted axes (zero after a refused message or a closed connection);
+    enable: the enabling button is held, as of the same message (False whenever the stick
+    is zeroed);
     age_s: time since it was received [s] (inf: never); hidden: the page is hidden;
     presses: button -> presses since the last snapshot; rtt_ms: the client's last
     reported round trip [ms] or None; errors: refused messages since the last snapshot
@@ -63,6 +65,7 @@ class InputSnapshot:
     dropped_total: int = 0
     received_at: float = -math.inf
     page: PageMessage | None = None
+    enable: bool = False
 
 
 @dataclass
@@ -72,6 +75,7 @@ class InputState:
     clock: Callable[[], float] = time.monotonic
     _lock: threading.Lock = field(default_factory=threading.Lock)
     _stick: tuple[float, float] = (0.0, 0.0)
+    _enable: bool = False  # the enabling button, held with the stick (zeroed with it)
     _received_at: float = -math.inf
     _hidden: bool = False
     _presses: dict[str, int] = field(default_factory=lambda: dict.fromkeys(BUTTONS, 0))
@@ -83,9 +87,10 @@ class InputState:
     dropped: int = 0
     closed: bool = False
 
-    def set_input(self, stick: tuple[float, float], presses: dict[str, int], now: float) -> None:
+    def set_input(self, stick: tuple[float, float], presses: dict[str, int], now: float,
+                  enable: bool = False) -> None:
         with self._lock:
-            self._stick, self._received_at = stick, now
+            self._stick, self._enable, self._received_at = stick, enable, now
             for name, n in presses.items():
                 self._presses[name] += n
 
@@ -93,7 +98,7 @@ class InputState:
         """A refused message: never applied; the held stick goes to zero."""
         with self._lock:
             if zero_stick:
-                self._stick = (0.0, 0.0)
+                self._stick, self._enable = (0.0, 0.0), False
             self._errors.append(error)
             self.refused += 1
 
@@ -119,7 +124,7 @@ class InputState:
     def release(self, source: int = 0) -> None:
         """A connection closed: centre the stick; its page is not there any more."""
         with self._lock:
-            self._stick, self._received_at = (0.0, 0.0), -math.inf
+            self._stick, self._enable, self._received_at = (0.0, 0.0), False, -math.inf
             if self._page_from == source:
                 self._page, self._page_from = None, 0
 
@@ -128,7 +133,7 @@ class InputState:
         old page's visibility and report (the robot waits for the new page's input; a report
         the new page sent already stays)."""
         with self._lock:
-            self._stick, self._received_at, self._hidden = (0.0, 0.0), -math.inf, False
+            self._stick, self._enable, self._received_at, self._hidden = (0.0, 0.0), False, -math.inf, False
             if self._page_from == source:
                 self._page, self._page_from = None, 0
 
@@ -141,7 +146,7 @@ class InputState:
             errors = tuple(self._errors)
             self._errors.clear()
             return InputSnapshot(self._stick, now - self._received_at, self._hidden, presses, self._rtt_ms,
-                                 errors, self.refused, self.dropped, self._received_at, self._page)
+                                 errors, self.refused, self.dropped, self._received_at, self._page, self._enable)
 
 
 class InputTarget(Protocol):
@@ -151,7 +156,8 @@ class InputTarget(Protocol):
     closed: bool
 
     def clock(self) -> float: ...
-    def set_input(self, stick: tuple[float, float], presses: dict[str, int], now: float) -> None: ...
+    def set_input(self, stick: tuple[float, float], presses: dict[str, int], now: float,
+                  enable: bool = False) -> None: ...
     def refuse(self, error: InputError, zero_stick: bool = True) -> None: ...
     def drop(self, warn: InputError | None) -> None: ...
     def set_hidden(self, hidden: bool) -> None: ...
@@ -243,7 +249,7 @@ class InputChannel:
             self._counts, self._rebase = message.buttons, False
         presses = press_delta(self._counts, message.buttons, self._max_presses)
         self._counts, self._seq = message.buttons, message.seq
-        self._state.set_input(message.stick, presses, now)
+        self._state.set_input(message.stick, presses, now, message.enable)
         return []
 
     def close(self) -> None:

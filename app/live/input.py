@@ -2,9 +2,10 @@
 fields refused, numbers finite), parsed once here at the edge, and the pure rules on them.
 
 Client to server: ``input`` (``seq``, ``t``, ``axes`` and ``buttons`` as press counters, so
-a press is never lost or repeated), ``ping``, ``visibility`` and ``page`` (what the
-participant can use; a trial's clock waits for it). Server to client: ``pong``, ``error``
-with a code for a refused message, and the runtime's status messages.
+a press is never lost or repeated, and ``enable``, the enabling button held), ``ping``,
+``visibility`` and ``page`` (what the participant can use; a trial's clock waits for it).
+Server to client: ``pong``, ``error`` with a code for a refused message, and the runtime's
+status messages.
 The frames, their fields and the error codes: docs/design.md, "app/live/input.py".
 """
 
@@ -74,6 +75,9 @@ class InputMessage(_Message):
     t: ClientMs  # client clock [ms]
     axes: tuple[Finite, Finite]  # (2,) as sent: finite, perhaps outside [-1, 1] (see stick)
     buttons: ButtonCounts
+    #: the enabling button is held: on a real robot the arm moves only while it is (a page
+    #: that has no such button leaves it out; the simulated world ignores it)
+    enable: StrictBool = False
 
     @property
     def stick(self) -> tuple[float, float]:
@@ -124,6 +128,7 @@ _RULES = {
     "rtt_ms": _FINITE.format(lo=0.0, hi=MAX_RTT_MS),
     "render_fps": _FINITE.format(lo=0.0, hi=MAX_RENDER_FPS),
     "hidden": "must be true or false",
+    "enable": "must be true or false",
     "view": "must be true or false",
     "input": "must be one of " + ", ".join(INPUT_KINDS),
 }

@@ -52,9 +52,10 @@ class SetInput(_Pipe):
     stick: tuple[float, float]  # (2,) in [-1, 1]
     presses: dict[str, int]  # button -> new presses
     at: float  # when it arrived [s, time.monotonic, one clock for every process]
+    enable: bool = False  # the enabling button held
 
     def apply_to(self, state: InputState) -> None:
-        state.set_input(self.stick, self.presses, self.at)
+        state.set_input(self.stick, self.presses, self.at, self.enable)
 
 
 class Refuse(_Pipe):
@@ -205,8 +206,9 @@ class RemoteInputState:
         self._send = send
         self.closed = False
 
-    def set_input(self, stick: tuple[float, float], presses: dict[str, int], now: float) -> None:
-        self._send(SetInput(stick=stick, presses=presses, at=now))
+    def set_input(self, stick: tuple[float, float], presses: dict[str, int], now: float,
+                  enable: bool = False) -> None:
+        self._send(SetInput(stick=stick, presses=presses, at=now, enable=enable))
 
     def refuse(self, error: InputError, zero_stick: bool = True) -> None:
         self._send(Refuse(error=_Refusal.of(error), zero_stick=zero_stick))

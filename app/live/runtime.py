@@ -389,6 +389,8 @@ class SessionRuntime(LiveSession):
         world, t = self.world, trial.clock.elapsed(now)
         stale = snap.age_s > self.config.stale_after_s or snap.hidden
         stick = np.zeros(2) if stale else np.array(snap.stick, dtype=np.float64)
+        if world.requires_enabling:  # a real arm: it moves only while the button is held
+            world.enabled = snap.enable and not stale
         buttons = 0
         for _ in range(snap.presses["gripper"]):
             world.toggle_gripper()

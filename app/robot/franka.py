@@ -57,10 +57,13 @@ def import_franky() -> Any:
 class FrankaArm:
     """A real Franka (or franky-sim) at ``host``. Arrays are (7,) in rad or rad/s.
 
-    ``enabled``: the enabling button is held; released, every command is zero.
+    ``enabled``: the enabling button is held (the live loop sets it, as
+    ``requires_enabling`` asks); released, every command is zero.
     ``fault``: the robot's message after a reflex or a lost connection; nothing moves
     until the experimenter's :meth:`recover`.
     """
+
+    requires_enabling = True
 
     def __init__(self, host: str, limits: SafetyLimits = SafetyLimits(), config: WorldConfig = WorldConfig(),
                  *, realtime: bool = False, connect_timeout_s: float = 15.0) -> None:

@@ -67,6 +67,11 @@ _SETTLED: dict[tuple[SceneConfig, WorldConfig], np.ndarray] = {}
 class World:
     """The cup task at a fixed control rate. Arrays are (7,) in rad or rad/s."""
 
+    #: a real arm (app.robot.franka) moves only while the participant holds the enabling
+    #: button (the live loop sets ``enabled``); the simulated one needs none
+    requires_enabling = False
+    enabled = True
+
     def __init__(self, scene: SceneConfig = SceneConfig(), config: WorldConfig = WorldConfig()) -> None:
         self.scene, self.config = scene, config
         self.model = build_spec(scene).compile()

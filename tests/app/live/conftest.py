@@ -77,11 +77,16 @@ class EventLog:
 
 
 def input_frame(seq: int, axes=(0.0, 0.0), gripper: int = 0, reset: int = 0, mode: int = 0,
-                t: float = 1000.0) -> str:
+                t: float = 1000.0, enable: object = None) -> str:
     """A page's input frame, written out by hand: ``axes`` may hold anything (tests send bad
-    values that :func:`app.pilot.page_input.input_frame` would not write)."""
-    return json.dumps({"type": "input", "seq": seq, "t": t, "axes": list(axes),
-                       "buttons": {"gripper": gripper, "reset": reset, "mode": mode}})
+    values that :func:`app.pilot.page_input.input_frame` would not write); ``enable``: None
+    leaves the enabling button out, as a page without one does (anything else is sent as
+    it is, a bad value too)."""
+    frame = {"type": "input", "seq": seq, "t": t, "axes": list(axes),
+             "buttons": {"gripper": gripper, "reset": reset, "mode": mode}}
+    if enable is not None:
+        frame["enable"] = enable
+    return json.dumps(frame)
 
 
 class StickFeeder:

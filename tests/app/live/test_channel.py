@@ -44,6 +44,22 @@ def test_input_is_stored_with_its_arrival_time_and_presses_are_counted(state, cl
     assert state.take(clock.now).presses == {"gripper": 2, "reset": 1, "mode": 0}
 
 
+def test_the_enabling_button_is_held_with_the_stick_and_let_go_with_it(state, clock):
+    channel = InputChannel(state)
+    channel.receive(input_frame(1, (0.5, 0.0)))
+    assert state.take(clock.now).enable is False  # a page without the button: not held
+    channel.receive(input_frame(2, (0.5, 0.0), enable=True))
+    assert state.take(clock.now).enable is True
+    assert state.take(clock.now).enable is True  # held, not a press: it stays until let go
+    channel.receive(input_frame(3, (0.5, 0.0)).replace('"t": 1000.0', '"t": -1'))  # refused
+    assert state.take(clock.now).enable is False
+    channel.receive(input_frame(4, (0.5, 0.0), enable=True))
+    channel.close()
+    assert state.take(clock.now).enable is False
+    replies = InputChannel(InputState(clock=clock)).receive(input_frame(1, enable=1))
+    assert replies == [{"type": "error", "code": "bad_field", "message": "enable must be true or false"}]
+
+
 def test_nothing_received_is_infinitely_old(state, clock):
     assert state.take(clock.now).age_s == math.inf
 

@@ -22,7 +22,7 @@ def frames() -> list[str | bytes]:
             json.dumps({"type": "page", "view": True, "input": "gamepad", "render_fps": 30.0}),
             json.dumps({"type": "visibility", "hidden": True}),
             json.dumps({"type": "input", "seq": 2, "t": 3.0, "axes": [0.25, 0.75],
-                        "buttons": {"gripper": 3, "reset": 1, "mode": 2}}),
+                        "buttons": {"gripper": 3, "reset": 1, "mode": 2}, "enable": True}),
             b"\xff not json"]
 
 
@@ -43,8 +43,8 @@ def test_a_remote_state_s_updates_leave_the_worker_s_state_as_a_direct_channel_w
     for message in pickle.loads(pickle.dumps(sent)):  # as the pipe carries them
         message.apply_to(worker)
     a, b = direct.take(6.0), worker.take(6.0)
-    assert (a.stick, a.presses, a.hidden, a.rtt_ms, a.page, a.refused_total) == \
-           (b.stick, b.presses, b.hidden, b.rtt_ms, b.page, b.refused_total)
+    assert (a.stick, a.presses, a.hidden, a.rtt_ms, a.page, a.refused_total, a.enable) == \
+           (b.stick, b.presses, b.hidden, b.rtt_ms, b.page, b.refused_total, b.enable)
     assert [(e.code, e.message) for e in a.errors] == [(e.code, e.message) for e in b.errors]
     assert b.stick == (0.0, 0.0) and b.presses == {"gripper": 3, "reset": 1, "mode": 2}  # refused last: centred
     assert b.page is not None and b.page.render_fps == 30.0 and b.errors[0].code == "bad_encoding"

@@ -20,7 +20,7 @@ from app.live.clock import ManualClock
 from app.live.errors import ConditionError, SessionClosedError
 from app.sim.scene import SceneConfig
 from app.sim.world import World
-from tests.app.live.conftest import EventLog, SteppedPage, StickFeeder, ee_positions, input_frame, wait_until
+from tests.app.live.conftest import EventLog, ListSink, SteppedPage, StickFeeder, ee_positions, input_frame, wait_until
 
 STILL_M = 0.001  # the arm "holds still": the end effector moves less than this [m]
 HZ = 60  # control ticks per second
@@ -360,3 +360,43 @@ def test_on_the_real_thread_a_trial_runs_about_60_samples_a_second_and_ends_by_i
     t = np.array([s.t for s in samples])
     assert np.median(np.diff(t)) == pytest.approx(1 / 60, rel=0.1) and t[0] < 0.02
     assert samples[-1].ee_pos[0] - samples[0].ee_pos[0] > 0.05  # the stick moved the arm
+
+
+class HeldButtonWorld(World):
+    """The simulated world with a real arm's rule: it moves only while the enabling button
+    is held (app.robot.franka.FrankaArm applies the same rule to a Franka)."""
+
+    requires_enabling = True
+    enabled = False
+
+    def step(self, joint_velocity: np.ndarray) -> None:
+        super().step(joint_velocity if self.enabled else np.zeros(7))
+
+
+def test_a_world_that_needs_the_enabling_button_moves_only_while_it_is_held():
+    sink = ListSink()
+    with SessionRuntime(world=HeldButtonWorld(), sink=sink, clock=ManualClock()) as runtime:
+        channel = runtime.open_input()
+        seq = iter(range(1, 10_000))
+
+        def run(ticks: int, enable: bool | None) -> list[bool]:
+            held = []
+            for _ in range(ticks):
+                channel.receive(input_frame(next(seq), (1.0, 0.0), enable=enable))
+                runtime.step()
+                held.append(runtime.world.enabled)
+            return held
+
+        start(runtime, 1)
+        assert not any(run(20, None))  # a page without the button: the arm stays
+        assert moved(sink.of_trial(1)) < STILL_M
+        assert all(run(30, True))
+        assert moved(sink.of_trial(1)) > 0.02
+        assert not any(run(5, False))
+        runtime.step(STALE + 1)  # the page goes silent while the button was held: stale input lets go
+        channel.receive(input_frame(next(seq), (1.0, 0.0), enable=True))
+        runtime.step()
+        assert runtime.world.enabled
+        runtime.step(STALE + 1)
+        assert not runtime.world.enabled
+
