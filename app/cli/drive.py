@@ -27,16 +27,19 @@ def run(args: argparse.Namespace) -> int:
 
     from app.sim.controllers import ActionMapControl
     from app.sim.demo_file import SUBTASKS, read_demo_file
-    from app.sim.stick_policy import ViaPointStickPolicy
+    from app.sim.stick_policy import ViaPointStickPolicy, joint_scale
     from app.sim.world import World
     from models import load_map
 
-    trajectories = read_demo_file(args.demos)[0][::max(1, args.every)]
+    every = read_demo_file(args.demos)[0]
+    trajectories = every[::max(1, args.every)]
+    scale = joint_scale(every)  # one yardstick for every map, from the whole file
     world = World()
-    report: dict = {"demos": args.demos, "demonstrations": len(trajectories), "maps": {}}
+    report: dict = {"demos": args.demos, "demonstrations": len(trajectories),
+                    "joint_scale_rad": [round(float(v), 6) for v in scale], "maps": {}}
     for path in args.maps:
         m = load_map(path)
-        policy = ViaPointStickPolicy(world, ActionMapControl(m, speed_gain=args.speed_gain))
+        policy = ViaPointStickPolicy(world, ActionMapControl(m, speed_gain=args.speed_gain), scale)
         runs = []
         for traj in tqdm(trajectories, desc=f"drive {path}", unit="demo"):
             world.reset_scene()

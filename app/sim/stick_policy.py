@@ -2,11 +2,12 @@
 
 Every control step it tries a fan of stick deflections on the map, predicts the
 joint positions one control step ahead for each, and pushes the stick that gets
-closest to the current via-point (distance in the map's state-scale units, so
-every joint counts alike). It moves on to the next via-point when close enough or
-when the via-point's time runs out, and closes or opens the gripper where the
-demonstration did. This shows a trained map can do the task, and stands in for a
-person in load tests and pilots.
+closest to the current via-point (distance in units of the demonstrations' spread
+per joint, :func:`joint_scale`, so every joint counts alike and every map is judged
+by the same yardstick whatever preprocessing it was trained with). It moves on to
+the next via-point when close enough or when the via-point's time runs out, and
+closes or opens the gripper where the demonstration did. This shows a trained map
+can do the task, and stands in for a person in load tests and pilots.
 """
 
 from __future__ import annotations
@@ -33,7 +34,7 @@ class ViaPoint:
 class PolicyConfig:
     via_every_s: float = 0.5  # spacing of via-points along the demonstration [s]
     budget_factor: float = 2.5  # time allowed per via-point, in units of its spacing
-    tolerance: float = 0.2  # "reached": distance in state-scale units
+    tolerance: float = 0.2  # "reached": distance in units of the joint scale (joint_scale)
     directions: int = 24  # stick directions tried per step
     deflections: tuple[float, ...] = (1.0, 0.5, 0.25, 0.1)  # at each direction
     settle_s: float = 1.0  # hold still at the end, so a released cup lands
@@ -51,6 +52,16 @@ def via_points(trajectory: Trajectory, every_s: float) -> list[ViaPoint]:
             for i in sorted(keep)[1:]]
 
 
+def joint_scale(trajectories: list[Trajectory]) -> np.ndarray:
+    """(7,) rad: the std of each joint's position over all samples of ``trajectories``, the
+    unit the policy measures distances in. It comes from the demonstrations, not from a
+    map: a map trained without normalisation has the unit 1 rad on every joint, against
+    a spread of 0.25 to 0.93 rad in the bundled demonstrations, and judged by it its
+    "reached" was up to four times looser than a standardised map's."""
+    q = np.concatenate([t.joint_positions for t in trajectories])
+    return np.maximum(q.std(axis=0), 1e-6)
+
+
 def stick_fan(directions: int, deflections: tuple[float, ...]) -> np.ndarray:
     """(directions * len(deflections) + 1, 2) sticks: circles of each deflection, and zero."""
     a = 2 * np.pi * np.arange(directions) / directions
@@ -59,14 +70,20 @@ def stick_fan(directions: int, deflections: tuple[float, ...]) -> np.ndarray:
 
 
 class ViaPointStickPolicy:
-    """Drives ``world`` through ``ActionMapControl`` toward the via-points of a demonstration."""
+    """Drives ``world`` through ``ActionMapControl`` toward the via-points of a demonstration.
 
-    def __init__(self, world: World, control: ActionMapControl, config: PolicyConfig = PolicyConfig()) -> None:
+    ``scale``: (7,) rad, the unit of joint distance (:func:`joint_scale` of the
+    demonstration file), the same for every map compared."""
+
+    def __init__(self, world: World, control: ActionMapControl, scale: np.ndarray,
+                 config: PolicyConfig = PolicyConfig()) -> None:
         self.world, self.control, self.config = world, control, config
         m = control.map
         self._sticks = stick_fan(config.directions, config.deflections)
         self._latents = m.latent_from_stick(self._sticks)
-        self._scale = np.asarray(m.state_scale[:7], dtype=np.float64)
+        self._scale = np.asarray(scale, dtype=np.float64)
+        if self._scale.shape != (7,) or not np.all(self._scale > 0):
+            raise ValueError(f"scale must be 7 positive joint units [rad], got {self._scale!r}")
         self._per_second = control.speed_gain / m.seconds_per_step
 
     def best_stick(self, goal: np.ndarray) -> np.ndarray:

@@ -14,7 +14,7 @@ import pytest
 
 from app.sim.controllers import ActionMapControl
 from app.sim.demo_file import read_demo_file
-from app.sim.stick_policy import ViaPointStickPolicy, stick_fan, via_points
+from app.sim.stick_policy import ViaPointStickPolicy, joint_scale, stick_fan, via_points
 from app.sim.world import World
 from models import load_map
 
@@ -36,12 +36,22 @@ def test_stick_fan_covers_every_direction_and_zero():
     assert np.all(fan[-1] == 0)
 
 
+def test_the_yardstick_is_the_demonstrations_spread_whatever_the_map():
+    trajs, _ = read_demo_file(MAPS / "demos.npz")
+    scale = joint_scale(trajs)
+    np.testing.assert_allclose(scale, np.concatenate([t.joint_positions for t in trajs]).std(axis=0))
+    assert np.all((scale > 0.2) & (scale < 1.0))  # rad: not the 1 rad of an unnormalised map's unit
+    control = ActionMapControl(load_map(MAPS / "scl"))
+    with pytest.raises(ValueError, match="7 positive joint units"):
+        ViaPointStickPolicy(World(), control, np.zeros(7))
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("variant", ["noah", "ae_loss", "scl"])
 def test_each_default_map_does_the_task_under_a_stick_policy(variant):
     trajs, _ = read_demo_file(MAPS / "demos.npz")
     world = World()
-    policy = ViaPointStickPolicy(world, ActionMapControl(load_map(MAPS / variant)))
+    policy = ViaPointStickPolicy(world, ActionMapControl(load_map(MAPS / variant)), joint_scale(trajs))
     results = []
     for traj in trajs[::8]:  # 4 demonstrations
         world.reset_scene()
