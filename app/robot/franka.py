@@ -303,6 +303,12 @@ class FrankaArm:
         self._poller.join(timeout=1.0)
         self.robot = self.gripper = None  # the last references: their connections close
 
+    def __enter__(self) -> FrankaArm:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
     # --- what controllers, the view and recorders read ---------------------------------
     def joint_positions(self) -> np.ndarray:
         """The measured joint positions (7,) [rad], as of the last step."""

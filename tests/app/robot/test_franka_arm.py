@@ -49,8 +49,7 @@ def joint(index: int, speed: float) -> Callable[[FrankaArm], np.ndarray]:
 
 def test_a_command_moves_the_arm_no_faster_than_the_limit(franky_sim):
     limits = SafetyLimits(max_joint_velocity=0.3)
-    arm = FrankaArm(franky_sim.host, limits)
-    try:
+    with FrankaArm(franky_sim.host, limits) as arm:
         arm.enabled = True
         q0 = arm.joint_positions()
         desired: list[np.ndarray] = []
@@ -68,19 +67,14 @@ def test_a_command_moves_the_arm_no_faster_than_the_limit(franky_sim):
         # ... on joint 1 alone (franky-sim's clock runs behind the wall's on a loaded machine,
         # so the distance is checked against the robot's own speeds, not the wall time)
         assert moved[0] > 0.1 and np.abs(moved[1:]).max() < 0.01
-    finally:
-        arm.close()
 
 
 def test_nothing_moves_while_the_enabling_button_is_up(franky_sim):
-    arm = FrankaArm(franky_sim.host)
-    try:
+    with FrankaArm(franky_sim.host) as arm:
         q0 = arm.joint_positions()
         drive(arm, 1.0, joint(1, 0.3))
         assert np.abs(arm.joint_positions() - q0).max() < 1e-3
         assert np.all(arm.last_command == 0)
-    finally:
-        arm.close()
 
 
 def robot_time(arm: FrankaArm) -> float:
@@ -91,8 +85,7 @@ def robot_time(arm: FrankaArm) -> float:
 
 def test_released_the_arm_stops_within_100_ms(franky_sim):
     """Joint 2 has the Panda's lowest acceleration limit: its stop is the slowest."""
-    arm = FrankaArm(franky_sim.host)
-    try:
+    with FrankaArm(franky_sim.host) as arm:
         arm.enabled = True
         drive(arm, 1.0, joint(1, 0.3))
         assert np.abs(arm.robot.current_joint_velocities[1]) > 0.25
@@ -108,19 +101,15 @@ def test_released_the_arm_stops_within_100_ms(franky_sim):
         drive(arm, 0.5, joint(1, 0.3), after_step=watch)
         assert stopped_at is not None and stopped_at - released <= 0.1, (
             None if stopped_at is None else stopped_at - released)
-    finally:
-        arm.close()
 
 
 def test_the_hand_slows_at_the_workspace_box_and_never_leaves_it(franky_sim):
-    probe = FrankaArm(franky_sim.host)
-    start, _ = probe.ee_pose()
-    probe.close()
+    with FrankaArm(franky_sim.host) as probe:
+        start, _ = probe.ee_pose()
     top = start[2] + 0.08  # the box's top face 8 cm above the hand
     limits = SafetyLimits(workspace_upper=(0.8, 0.6, float(top)), slow_margin_m=0.05)
-    arm = FrankaArm(franky_sim.host, limits)
     heights = []
-    try:
+    with FrankaArm(franky_sim.host, limits) as arm:
         arm.enabled = True
 
         def upward(a: FrankaArm) -> np.ndarray:  # straight up at 0.2 m/s, as mode switching would
@@ -131,13 +120,10 @@ def test_the_hand_slows_at_the_workspace_box_and_never_leaves_it(franky_sim):
         assert arm.fault is None
         assert max(heights) <= top + 0.002, max(heights) - top
         assert heights[-1] >= top - 0.02  # it went up to the face, slowing (as distance / margin)
-    finally:
-        arm.close()
 
 
 def test_the_reset_takes_the_arm_slowly_to_the_start_pose(franky_sim):
-    arm = FrankaArm(franky_sim.host)
-    try:
+    with FrankaArm(franky_sim.host) as arm:
         arm.enabled = True
         drive(arm, 1.0, joint(0, 0.3))
         arm.reset_arm()
@@ -148,13 +134,10 @@ def test_the_reset_takes_the_arm_slowly_to_the_start_pose(franky_sim):
         assert not arm.is_resetting and arm.fault is None
         np.testing.assert_allclose(arm.joint_positions(), HOME, atol=0.01)
         assert np.abs(desired).max() <= 0.3 + 1e-6  # no faster than the participant's limit
-    finally:
-        arm.close()
 
 
 def test_the_gripper_closes_and_opens_while_the_loop_runs_on(franky_sim):
-    arm = FrankaArm(franky_sim.host)
-    try:
+    with FrankaArm(franky_sim.host) as arm:
         opened = arm.gripper_opening()
         arm.toggle_gripper()
         durations = []
@@ -176,13 +159,10 @@ def test_the_gripper_closes_and_opens_while_the_loop_runs_on(franky_sim):
         drive(arm, 2.0, lambda a: np.zeros(7))
         assert arm.gripper_opening() > opened - 0.005
         assert time.monotonic() - t < 10
-    finally:
-        arm.close()
 
 
 def test_a_lost_robot_is_reported_and_nothing_more_is_sent(franky_sim):
-    arm = FrankaArm(franky_sim.host)
-    try:
+    with FrankaArm(franky_sim.host) as arm:
         arm.enabled = True
         drive(arm, 0.5, joint(0, 0.2))
         franky_sim.kill()
@@ -191,8 +171,6 @@ def test_a_lost_robot_is_reported_and_nothing_more_is_sent(franky_sim):
             drive(arm, 0.1, joint(0, 0.2), measure=False)
         assert arm.fault is not None
         assert np.all(arm.last_command == 0)
-    finally:
-        arm.close()
 
 
 def test_no_robot_at_the_host_says_so_at_start():
@@ -201,11 +179,8 @@ def test_no_robot_at_the_host_says_so_at_start():
 
 
 def test_a_robot_another_program_holds_is_reported_not_waited_on(franky_sim):
-    holder = FrankaArm(franky_sim.host)
-    try:
+    with FrankaArm(franky_sim.host):  # holds the robot
         started = time.monotonic()
         with pytest.raises(RobotUnavailableError, match="no other program is connected"):
             FrankaArm(franky_sim.host, connect_timeout_s=3.0)
         assert time.monotonic() - started < 6.0
-    finally:
-        holder.close()
