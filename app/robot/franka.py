@@ -143,7 +143,9 @@ class FrankaArm:
     # --- the loop's side: one control step -------------------------------------------
     def step(self, joint_velocity: np.ndarray) -> None:
         """One control step: the command [rad/s] through the safety rules to the robot
-        (ignored during a reset, zero while the enabling button is up or a fault stands)."""
+        (ignored during a reset, zero while the enabling button is up or a fault stands).
+        A reset, once started, runs to its end whatever the button (not yet stopped on
+        release)."""
         v = check_joint_velocity(joint_velocity)
         self.time += self.dt
         if self.fault is not None:
