@@ -1,37 +1,45 @@
-"""``teleop-study bench live``: the process sampler on this process, and a short run against a
+"""``teleop-study bench live``: the process sampler on a process of known behaviour, and a short run against a
 server it starts (the figures are the machine's: only their presence and sanity are checked)."""
 
 from __future__ import annotations
 
 import json
-import mmap
 import os
-import time
+import subprocess
+import sys
 
 import pytest
 
 from bench.procstat import ProcessSampler, cpu_seconds, rss_bytes
 
+#: a process of known behaviour: a second with one core busy, then 64 MB of fresh
+#: anonymous pages touched and held
+WORKER = """
+import mmap, time
+end = time.monotonic() + 1.0
+while time.monotonic() < end:
+    pass
+blob = mmap.mmap(-1, 64 * 2 ** 20)
+blob[::4096] = b"x" * len(blob[::4096])
+time.sleep(1.5)
+"""
 
-def test_the_sampler_sees_this_process_work_and_its_memory():
-    sampler = ProcessSampler(os.getpid(), interval_s=0.2).start()
-    end = time.monotonic() + 1.0
-    x = 0
-    while time.monotonic() < end:  # about one core busy
-        x += 1
-    # 64 MB of fresh anonymous pages, touched: more resident whatever the heap kept
-    # from earlier tests (a bytearray could reuse freed heap pages already resident)
-    blob = mmap.mmap(-1, 64 * 2 ** 20)
-    blob[::4096] = b"x" * len(blob[::4096])
-    time.sleep(1.0)  # idle: the sampler runs freely (the busy loop above holds the GIL)
-    samples = sampler.stop()
-    assert len(samples.times) >= 5  # about 10 at 0.2 s over 2 s
+
+def test_the_sampler_sees_a_process_work_and_its_memory():
+    """Sampled from outside, as bench live samples the server: a process of its own, so
+    neither this test's threads (the GIL) nor its other children (a browser of an earlier
+    test, whose memory comes and goes) are in the figures. A CI run saw the tree of the
+    test process itself keep the same RSS to the byte across the 64 MB."""
+    worker = subprocess.Popen([sys.executable, "-c", WORKER])
+    sampler = ProcessSampler(worker.pid, interval_s=0.2).start()
+    assert worker.wait(timeout=30) == 0
+    samples = sampler.stop()  # it ended when the worker did
+    assert len(samples.times) >= 5  # about 12 at 0.2 s over 2.5 s
     assert max(samples.cpu_pct) > 50.0 and min(samples.cpu_pct) >= 0.0
-    assert samples.rss[-1] - samples.rss[0] > 50 * 2 ** 20
+    assert max(samples.rss) - samples.rss[0] > 50 * 2 ** 20
     s = samples.summary()
     assert s["rss_growth_pct"] > 0 and s["cpu_pct_max"] > 50
-    assert cpu_seconds(os.getpid()) > 1.0 and rss_bytes(os.getpid()) > 2 ** 20
-    blob.close()
+    assert cpu_seconds(os.getpid()) > 0.0 and rss_bytes(os.getpid()) > 2 ** 20
 
 
 @pytest.mark.slow
