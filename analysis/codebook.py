@@ -143,9 +143,10 @@ SAMPLE_VALUES: tuple[Column, ...] = (
     *(_c(f"ee_{a}", "number", "m", f"end-effector position {a}, world frame") for a in "xyz"),
     *(_c(f"ee_q{a}", "number", "1", f"end-effector orientation, unit quaternion component {a}")
       for a in "wxyz"),
-    *(_c(f"cup_{a}", "number", "m", f"cup position {a}, world frame") for a in "xyz"),
-    *(_c(f"cup_q{a}", "number", "1", f"cup orientation, unit quaternion component {a}")
-      for a in "wxyz"),
+    *(_c(f"cup_{a}", "number", "m", f"cup position {a}, world frame; empty on a real robot (no "
+                                      "simulated cup)") for a in "xyz"),
+    *(_c(f"cup_q{a}", "number", "1", f"cup orientation, unit quaternion component {a}; empty on a "
+                                     "real robot") for a in "wxyz"),
     _c("flags", "integer", "bit mask", "state of the control loop after this step: bit0 (1) the "
                                        "arm is moving back to its start pose after a reset (the "
                                        "stick is ignored meanwhile), bit1 (2) the gripper is "

@@ -34,8 +34,8 @@ class Sample(NamedTuple):
     qd_cmd: Vector  #: (7,) commanded joint velocities [rad/s]
     ee_pos: Vector  #: (3,) end-effector position, world frame [m]
     ee_quat: Vector  #: (4,) end-effector orientation, unit quaternion (w, x, y, z)
-    cup_pos: Vector  #: (3,) cup position, world frame [m]
-    cup_quat: Vector  #: (4,) cup orientation, unit quaternion (w, x, y, z)
+    cup_pos: Vector | None  #: (3,) cup position, world frame [m]; None: no simulated cup (a real arm)
+    cup_quat: Vector | None  #: (4,) cup orientation, unit quaternion (w, x, y, z); None as cup_pos
     flags: int = 0  #: FLAG_RESETTING | FLAG_GRIPPER_CLOSED | FLAG_STALE_INPUT (input stale or page hidden)
     gripper_m: float | None = None  #: finger opening [m]; demonstration recordings keep it, the table does not
 
@@ -59,6 +59,11 @@ SAMPLE_VALUE_COLUMNS: tuple[str, ...] = tuple(c for _, names in _COLUMNS for c i
 SAMPLE_INT_COLUMNS = frozenset({"buttons", "flags"})
 #: how many values each stored field has: 1 for a scalar
 SAMPLE_SIZES: dict[str, int] = {name: len(cols) for name, cols in _COLUMNS}
+#: the fields that may be None (then stored as NULL in each of their columns)
+SAMPLE_OPTIONAL_FIELDS = frozenset({"cup_pos", "cup_quat"})
+#: the columns that may hold NULL
+SAMPLE_NULLABLE_COLUMNS = frozenset(c for name, cols in _COLUMNS if name in SAMPLE_OPTIONAL_FIELDS for c in cols)
+_NO_CUP_POS, _NO_CUP_QUAT = (None,) * 3, (None,) * 4
 
 
 def sample_values(sample: Sample) -> tuple[Any, ...]:
@@ -66,14 +71,18 @@ def sample_values(sample: Sample) -> tuple[Any, ...]:
     one tuple built, cheap enough for the loop thread); ValueError saying which field has
     the wrong number of values."""
     s = sample
+    cup_pos = _NO_CUP_POS if s.cup_pos is None else s.cup_pos
+    cup_quat = _NO_CUP_QUAT if s.cup_quat is None else s.cup_quat
     try:
-        row = (s.t, *s.stick, s.buttons, *s.q, *s.qd_cmd, *s.ee_pos, *s.ee_quat, *s.cup_pos, *s.cup_quat, s.flags)
+        row = (s.t, *s.stick, s.buttons, *s.q, *s.qd_cmd, *s.ee_pos, *s.ee_quat, *cup_pos, *cup_quat, s.flags)
     except TypeError:
         row = ()
     if len(row) == len(SAMPLE_VALUE_COLUMNS):
         return row
     for name, size in SAMPLE_SIZES.items():
         value = getattr(s, name)
+        if value is None and name in SAMPLE_OPTIONAL_FIELDS:
+            continue
         got = 1 if size == 1 else len(value) if hasattr(value, "__len__") else None
         if got != size:
             raise ValueError(f"a sample's {name} has {size} value{'s' if size > 1 else ''}; got "

@@ -14,9 +14,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from app.sim.arm import Arm
 from app.sim.errors import CommandError
 from app.sim.ik import dls_velocity, site_jacobian
-from app.sim.world import World
 
 # mode name -> the twist components (0-2 linear x y z, 3-5 angular roll pitch yaw) of axes 0 and 1
 DEFAULT_MODES: dict[str, tuple[int, int]] = {
@@ -38,7 +38,7 @@ class Controller(ABC):
     mode: str | None = None
 
     @abstractmethod
-    def joint_velocity(self, world: World, stick: np.ndarray) -> np.ndarray:
+    def joint_velocity(self, world: Arm, stick: np.ndarray) -> np.ndarray:
         """(2,) stick in [-1, 1] -> (7,) joint velocity [rad/s]."""
 
     def next_mode(self) -> None:  # noqa: B027 - a no-op by design, not abstract
@@ -65,7 +65,7 @@ class ModeSwitching(Controller):
     def next_mode(self) -> None:
         self._index = (self._index + 1) % len(self.modes)
 
-    def twist(self, world: World, stick: np.ndarray) -> np.ndarray:
+    def twist(self, world: Arm, stick: np.ndarray) -> np.ndarray:
         """(6,) end-effector twist in the world frame for this mode."""
         s = check_stick(stick)
         axes = DEFAULT_MODES[self.mode]
@@ -75,7 +75,7 @@ class ModeSwitching(Controller):
         _, rot = world.ee_pose()
         return np.concatenate([local[:3], rot @ local[3:]])  # rotation about the ee's own axes
 
-    def joint_velocity(self, world: World, stick: np.ndarray) -> np.ndarray:
+    def joint_velocity(self, world: Arm, stick: np.ndarray) -> np.ndarray:
         jac = site_jacobian(world.model, world.data, world.ee_site, world.arm_dof_adr)
         return dls_velocity(jac, self.twist(world, stick), self.damping)
 
@@ -91,7 +91,7 @@ class ActionMapControl(Controller):
         self.speed_gain = float(speed_gain)
         self._per_second = 1.0 / action_map.seconds_per_step
 
-    def joint_velocity(self, world: World, stick: np.ndarray) -> np.ndarray:
+    def joint_velocity(self, world: Arm, stick: np.ndarray) -> np.ndarray:
         s = check_stick(stick)
         latent = self.map.latent_from_stick(s[None])
         xdot = self.map(world.state()[None], latent)[0]

@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from app.sim.arm import Arm
 from app.sim.world import World
 
 
@@ -105,15 +106,19 @@ class DisposeDetector(Detector):
 
 @dataclass
 class SubtaskMonitor:
-    """Runs the detectors after each control step; each fires once until :meth:`reset`."""
+    """Runs the detectors after each control step; each fires once until :meth:`reset`.
+    A world without a simulated scene (a real arm) has none: the experimenter marks the
+    subtasks there."""
 
-    world: World
+    world: Arm
     config: DetectorConfig = DetectorConfig()
     events: list[SubtaskEvent] = field(default_factory=list)
 
     def __post_init__(self) -> None:
-        probe = WorldProbe(self.world)
-        self.detectors = [cls(probe, self.config) for cls in (GrabDetector, PourDetector, DisposeDetector)]
+        self.detectors: list[Detector] = []
+        if self.world.simulated_scene and isinstance(self.world, World):
+            probe = WorldProbe(self.world)
+            self.detectors = [cls(probe, self.config) for cls in (GrabDetector, PourDetector, DisposeDetector)]
 
     @property
     def done(self) -> dict[str, float | None]:

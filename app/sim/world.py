@@ -71,6 +71,10 @@ class World:
     #: button (the live loop sets ``enabled``); the simulated one needs none
     requires_enabling = False
     enabled = True
+    #: the task's objects are simulated: detectors and the cup's pose exist (not on a robot)
+    simulated_scene = True
+    #: a simulated arm never faults (a real one: app.robot.franka)
+    fault: str | None = None
 
     def __init__(self, scene: SceneConfig = SceneConfig(), config: WorldConfig = WorldConfig()) -> None:
         self.scene, self.config = scene, config
@@ -188,6 +192,13 @@ class World:
             d.ctrl[self._act] = previous + (k / self.substeps) * (self.targets - previous)
             mujoco.mj_step(self.model, d)
         self.time += self.dt
+
+    def recover(self) -> bool:
+        """Nothing to recover from in simulation (see :class:`app.sim.arm.Arm`)."""
+        return True
+
+    def close(self) -> None:
+        """Nothing to release in simulation (a real arm lets its robot go)."""
 
     # --- what controllers, detectors and recorders read ---------------------
     def joint_positions(self) -> np.ndarray:

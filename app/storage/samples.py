@@ -37,7 +37,7 @@ from app.db.models import (
     Trial,
     TrialSample,
 )
-from app.sample import Sample, sample_values
+from app.sample import SAMPLE_NULLABLE_COLUMNS, Sample, sample_values
 from app.storage.errors import (
     InvalidValueError,
     SamplesNotWrittenError,
@@ -53,6 +53,7 @@ log = logging.getLogger(__name__)
 #: the columns of a stored sample, in the order :func:`iter_samples` gives them
 SAMPLE_COLUMNS: tuple[str, ...] = ("trial_id", "seq", *SAMPLE_VALUE_COLUMNS)
 _INT_AT = tuple(i for i, name in enumerate(SAMPLE_VALUE_COLUMNS) if name in SAMPLE_INT_COLUMNS)
+_NULLABLE_AT = frozenset(i for i, name in enumerate(SAMPLE_VALUE_COLUMNS) if name in SAMPLE_NULLABLE_COLUMNS)
 
 
 class WriterState(StrEnum):
@@ -351,12 +352,13 @@ def _transient(exc: DBAPIError) -> bool:
 
 
 def _converted(values: tuple[Any, ...]) -> tuple[float | int, ...] | None:
-    """Plain Python numbers (NumPy scalars are not portable), or None when one is not finite."""
+    """Plain Python numbers (NumPy scalars are not portable; None kept where a column may be
+    NULL: a real arm's samples have no cup), or None when one is not finite."""
     try:
-        out = [float(v) for v in values]
+        out: list[Any] = [None if v is None and i in _NULLABLE_AT else float(v) for i, v in enumerate(values)]
     except (TypeError, ValueError):
         return None
-    if not all(math.isfinite(v) for v in out):
+    if not all(v is None or math.isfinite(v) for v in out):
         return None
     for i in _INT_AT:
         out[i] = int(out[i])

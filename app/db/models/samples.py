@@ -4,7 +4,8 @@ Plain rows rather than columnar chunks: a study is small for a database, chunked
 are fast on both backends, the export streams rows in key order, and SQL can query every
 column. The key (trial_id, seq) makes a retried chunk idempotent. Units: t [s], stick in
 [-1, 1], q [rad], qd_cmd [rad/s], positions [m], quaternions (w, x, y, z); buttons and
-flags are bit masks. The columns are those of :class:`app.sample.Sample` (checked below).
+flags are bit masks. The cup's columns are NULL on a real arm (no simulated cup). The
+columns are those of :class:`app.sample.Sample` (checked below).
 Why rows, and the units in full: docs/design.md, "app/db/models/samples.py".
 """
 
@@ -52,13 +53,13 @@ class TrialSample(Base):
     ee_qx: Mapped[float] = mapped_column(Double)
     ee_qy: Mapped[float] = mapped_column(Double)
     ee_qz: Mapped[float] = mapped_column(Double)
-    cup_x: Mapped[float] = mapped_column(Double)
-    cup_y: Mapped[float] = mapped_column(Double)
-    cup_z: Mapped[float] = mapped_column(Double)
-    cup_qw: Mapped[float] = mapped_column(Double)
-    cup_qx: Mapped[float] = mapped_column(Double)
-    cup_qy: Mapped[float] = mapped_column(Double)
-    cup_qz: Mapped[float] = mapped_column(Double)
+    cup_x: Mapped[float | None] = mapped_column(Double)
+    cup_y: Mapped[float | None] = mapped_column(Double)
+    cup_z: Mapped[float | None] = mapped_column(Double)
+    cup_qw: Mapped[float | None] = mapped_column(Double)
+    cup_qx: Mapped[float | None] = mapped_column(Double)
+    cup_qy: Mapped[float | None] = mapped_column(Double)
+    cup_qz: Mapped[float | None] = mapped_column(Double)
     flags: Mapped[int] = mapped_column(default=0)
 
 

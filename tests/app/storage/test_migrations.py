@@ -82,4 +82,5 @@ def test_migration_scripts_are_package_data_not_a_package():
     assert not (MIGRATIONS_DIR / "__init__.py").exists()
     assert sorted(p.name for p in (MIGRATIONS_DIR / "versions").glob("*.py")) == ["0001_initial.py",
                                                                            "0002_trial_clock_times.py",
-                                                                           "0003_trial_server.py"]
+                                                                           "0003_trial_server.py",
+                                                                           "0004_samples_without_cup.py"]

@@ -84,6 +84,20 @@ def test_samples_come_back_one_row_per_sample_in_order(database, session, trial)
     assert list(storage.iter_samples(session, study_id=study_id + 1)) == []
 
 
+def test_a_sample_without_a_cup_is_stored_with_null_there_and_nowhere_else(database, session, trial):
+    """A real arm's samples: no simulated cup. A missing joint is still refused."""
+    with SampleWriter(database) as writer:
+        writer.append(trial.id, make_sample(0)._replace(cup_pos=None, cup_quat=None))
+        writer.append(trial.id, make_sample(1))
+        with pytest.raises(storage.InvalidValueError, match="a sample's q has 7 values"):
+            writer.append(trial.id, make_sample(2)._replace(q=None))
+    robot, simulated = storage.iter_samples(session, trial_ids=[trial.id])
+    cup = [f"cup_{a}" for a in ("x", "y", "z", "qw", "qx", "qy", "qz")]
+    assert [robot[c] for c in cup] == [None] * 7
+    assert all(v is not None for k, v in robot.items() if k not in cup)
+    assert simulated["cup_qx"] == 1.0
+
+
 def test_a_sample_of_the_wrong_shape_is_refused_at_once(database, trial):
     with SampleWriter(database) as writer:
         with pytest.raises(storage.InvalidValueError, match=r"a sample's q has 7 values; got 6 \(trial \d+\)"):
