@@ -26,6 +26,8 @@ from pydantic import (
 from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
 
 from app.db.engine import normalise_url
+from app.robot.safety import SafetyLimits
+from app.robot.target import RobotTarget
 from app.storage.errors import DatabaseURLError
 
 ENV_PREFIX = "TELEOP_STUDY_"
@@ -90,6 +92,19 @@ class Settings(BaseSettings):
     view_url: AnyHttpUrl | None = None
     tls_certfile: Path | None = None  # serve HTTPS with this certificate (PEM) and key
     tls_keyfile: Path | None = None
+    # the arm the live sessions drive: the simulated one, or a real Franka through franky
+    # (app.robot; one arm: one live session at a time, in a worker of this machine)
+    robot: Literal["sim", "franka"] = "sim"
+    robot_host: str | None = None  # the Franka's FCI address (robot=franka)
+    # libfranka's 1 kHz loop needs a real-time kernel on a real arm; false: any kernel (franky-sim)
+    robot_realtime: bool = True
+    # the safety rules (app.robot.safety.SafetyLimits), conservative by default:
+    robot_max_joint_velocity: float = Field(0.3, gt=0, le=1.0)  # every joint [rad/s]
+    robot_acceleration_factor: float = Field(0.5, gt=0, le=1.0)  # of the robot's own limits
+    robot_jerk_factor: float = Field(0.1, gt=0, le=1.0)
+    # the box the end effector stays in, robot base frame [m]: "x,y,z" of its corners
+    robot_workspace_lower: Annotated[tuple[float, float, float], NoDecode] = (0.15, -0.6, 0.03)
+    robot_workspace_upper: Annotated[tuple[float, float, float], NoDecode] = (0.8, 0.6, 0.75)
 
     @property
     def is_development(self) -> bool:
@@ -146,6 +161,45 @@ class Settings(BaseSettings):
             if not getattr(self, name).is_file():
                 raise ValueError(f"{env_name(name)}: no such file {str(getattr(self, name))!r}")
         return self
+
+    @field_validator("robot_workspace_lower", "robot_workspace_upper", mode="before")
+    @classmethod
+    def _point(cls, value: Any) -> tuple[str, ...]:
+        items = _comma_list(value)
+        if len(items) != 3:
+            raise ValueError(f"give x,y,z in metres, e.g. 0.15,-0.6,0.03; got {len(items)} values")
+        return items
+
+    @model_validator(mode="after")
+    def _one_robot(self) -> Settings:
+        """A real arm needs its address, and drives one session at a time in a worker of
+        this machine (or the server's process): no idle workers waiting to connect, no Ray
+        cluster."""
+        if self.robot == "sim":
+            return self
+        if not (self.robot_host or "").strip():
+            raise ValueError(f"{env_name('robot')}=franka needs {env_name('robot_host')}, the Franka's FCI "
+                             "address (e.g. 172.16.0.2)")
+        for name, bad in (("live_warm_workers", self.live_warm_workers > 0), ("ray_address", bool(self.ray_address))):
+            if bad:
+                raise ValueError(f"{env_name(name)} cannot be used with {env_name('robot')}=franka: one arm is "
+                                 "driven by one session worker on this machine")
+        self.robot_target  # noqa: B018 - the safety rules' own checks, named
+        return self
+
+    @property
+    def robot_target(self) -> RobotTarget | None:
+        """The real arm the live sessions drive, or None (simulation)."""
+        if self.robot == "sim" or self.robot_host is None:
+            return None
+        try:
+            limits = SafetyLimits(max_joint_velocity=self.robot_max_joint_velocity,
+                                  acceleration_factor=self.robot_acceleration_factor,
+                                  jerk_factor=self.robot_jerk_factor, workspace_lower=self.robot_workspace_lower,
+                                  workspace_upper=self.robot_workspace_upper)
+        except ValueError as exc:
+            raise ValueError(f"the robot's safety settings ({env_name('robot_workspace_lower')}...): {exc}") from None
+        return RobotTarget(self.robot_host.strip(), limits, realtime=self.robot_realtime)
 
     @model_validator(mode="after")
     def _no_default_secret(self) -> Settings:

@@ -75,7 +75,8 @@ def build_context(settings: Settings) -> ServerContext:
                          live=LiveHub(db, flow, conditions, workers=settings.live_workers,
                                       warm_workers=settings.live_warm_workers,
                                       abandon=AbandonPolicy(settings.live_idle_close_s, settings.live_away_close_s),
-                                      view_origin=settings.view_origin, ray_address=settings.ray_address),
+                                      view_origin=settings.view_origin, ray_address=settings.ray_address,
+                                      robot=settings.robot_target),
                          study_id=study_id,
                          demo_store=DemoStore(settings.data_dir / "demos"),
                          presence=presence, sweep=LeftBehindSweep(db, flow, presence).start())

@@ -15,6 +15,7 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from app import storage
 from app.live.errors import ConditionError, LiveError, MapReferenceError
+from app.robot.errors import RobotError
 from app.services.demos import DemoError
 from study_protocol import ProtocolError, ResponseError, TransitionError
 
@@ -32,6 +33,7 @@ _STATUS: list[tuple[type[Exception], int]] = [
     (ConditionError, 503),
     (LiveError, 409),
     (DemoError, 422),
+    (RobotError, 503),  # no robot answers, or franky is missing: the message says what to check
 ]
 
 
@@ -90,7 +92,7 @@ def install_error_handlers(app: FastAPI) -> None:
             body["problems"] = [{"item": item, "message": msg} for item, msg in exc.problems]
         return JSONResponse(body, status_code=status_of(exc))
 
-    for kind in (storage.StorageError, ProtocolError, LiveError, DemoError):
+    for kind in (storage.StorageError, ProtocolError, LiveError, DemoError, RobotError):
         app.add_exception_handler(kind, handle)
 
     async def invalid_request(_request: Request, exc: RequestValidationError) -> JSONResponse:

@@ -122,16 +122,18 @@ INPUT_UPDATES = (SetInput, Refuse, Drop, SetHidden, SetPage, SetRtt, Release, Ha
 
 
 # --- requests and the rest ------------------------------------------------------------------
-Command = Literal["pause", "resume", "abort", "stats", "joint_positions"]
+Command = Literal["pause", "resume", "abort", "recover", "mark", "stats", "joint_positions"]
 
 
 class Request(_Pipe):
-    """A command for the loop (``pause``, ``resume``, ``abort``) or a question (``stats``,
-    ``joint_positions``); answered by a :class:`Reply` with the same ``rid``."""
+    """A command for the loop (``pause``, ``resume``, ``abort``, ``recover``, ``mark`` with
+    the subtask as ``argument``) or a question (``stats``, ``joint_positions``); answered by
+    a :class:`Reply` with the same ``rid``."""
 
     kind: Literal["request"] = "request"
     rid: int
     command: Command
+    argument: str | None = None
 
 
 class StartTrial(_Pipe):
@@ -162,6 +164,7 @@ class Ready(_Pipe):
 class Failed(_Pipe):
     kind: Literal["failed"] = "failed"
     reason: str  # "<exception type>: <message>"
+    robot_unavailable: bool = False  # the robot did not answer (RobotUnavailableError)
 
 
 class Event(_Pipe):

@@ -27,9 +27,11 @@ class LiveSessions:
     """``factory(key)`` builds a runtime (default: ``SessionRuntime(name=key)``, no sink);
     at most ``max_sessions`` live at once."""
 
-    def __init__(self, factory: RuntimeFactory | None = None, max_sessions: int = 16) -> None:
+    def __init__(self, factory: RuntimeFactory | None = None, max_sessions: int = 16,
+                 full_reason: str | None = None) -> None:
+        """full_reason: what TooManySessionsError says at the limit (None: the count)."""
         self._factory = factory or (lambda key: SessionRuntime(name=key))
-        self.max_sessions = max_sessions
+        self.max_sessions, self.full_reason = max_sessions, full_reason
         self._lock = threading.Lock()
         self._sessions: dict[str, LiveSession] = {}
         self._building: dict[str, threading.Event] = {}
@@ -50,8 +52,8 @@ class LiveSessions:
                 pending = self._building.get(key)
                 if pending is None:
                     if len(self._sessions) + len(self._building) >= self.max_sessions:
-                        raise TooManySessionsError(f"{self.max_sessions} live sessions are running; "
-                                                   "close one before starting another")
+                        raise TooManySessionsError(self.full_reason or f"{self.max_sessions} live sessions are "
+                                                   "running; close one before starting another")
                     pending = self._building[key] = threading.Event()
                     break
             pending.wait()  # another caller is building it: take theirs (or retry if it failed)

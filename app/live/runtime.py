@@ -45,6 +45,8 @@ from app.live.trial import (
     TrialClock,
     TrialSummary,
 )
+from app.robot.target import RobotTarget
+from app.sim.arm import Arm
 from app.sim.controllers import Controller, ModeSwitching
 from app.sim.detectors import SubtaskMonitor
 from app.sim.viewer.stream import SceneStream, hide_gui
@@ -70,7 +72,9 @@ class RuntimeConfig:
     asks for this SCHED_FIFO priority (1-99; None: an ordinary thread; refused without
     the right, e.g. CAP_SYS_NICE, and then it stays ordinary; see
     :func:`app.live.threads.realtime_here`); compiled_maps: a worker runs its maps through
-    their numba kernels (False: the NumPy path, without numba's memory)."""
+    their numba kernels (False: the NumPy path, without numba's memory); robot: the
+    session drives this real arm (:class:`app.robot.target.RobotTarget`) instead of the
+    simulated world."""
 
     stale_after_s: float = 0.25
     max_messages_per_s: float = 240.0
@@ -86,6 +90,21 @@ class RuntimeConfig:
     # NumPy, not numba, in a worker: 157 against 225 MB PSS after a NOAH trial, for about
     # 20 us more per call of the map (docs/performance.md, "A session worker's memory")
     compiled_maps: bool = False
+    robot: RobotTarget | None = None
+
+
+def open_arm(robot: RobotTarget | None) -> Arm:
+    """The arm a session drives: the simulated world, or the real one ``robot`` names
+    (RobotUnavailableError if it does not answer)."""
+    return World() if robot is None else robot.open()
+
+
+def arm_state(world: Arm) -> dict[str, Any]:
+    """The arm as the page and the dashboard show it: needs_enable (move only while the
+    enabling button is held), enabled (it is held now), resetting, fault (why a real arm
+    stopped, or None)."""
+    return {"needs_enable": world.requires_enabling, "enabled": bool(world.enabled),
+            "resetting": world.is_resetting, "fault": world.fault}
 
 
 def clock_state(trial: Trial | None) -> str | None:
@@ -114,7 +133,7 @@ class SessionRuntime(LiveSession):
     Starts its viser server and loop thread at construction; :meth:`close` stops both."""
 
     def __init__(self, *, sink: SampleSink | None = None, on_event: EventCallback | None = None,
-                 on_trial_end: TrialEndCallback | None = None, world: World | None = None,
+                 on_trial_end: TrialEndCallback | None = None, world: Arm | None = None,
                  config: RuntimeConfig = RuntimeConfig(), controllers: ControllerFactory | None = None,
                  name: str = "session", clock: ManualClock | None = None) -> None:
         """clock: None runs the loop on its own thread on ``time.monotonic``; a
@@ -123,7 +142,8 @@ class SessionRuntime(LiveSession):
         self.config, self.name = config, name
         self._clock = clock
         self._now = time.monotonic if clock is None else clock.now  # [s]
-        self.world = world if world is not None else World()
+        self.world: Arm = world if world is not None else open_arm(config.robot)
+        self._fault: str | None = None  # the arm's fault as last reported
         self.monitor = SubtaskMonitor(self.world)
         self.controller: Controller = ModeSwitching()  # replaced at each trial start
         self._sink, self._on_event, self._on_trial_end = sink, on_event, on_trial_end
@@ -162,6 +182,7 @@ class SessionRuntime(LiveSession):
                 self._thread.start()
         except BaseException:
             self._server.stop()
+            self.world.close()
             raise
 
     # --- the network's and the experimenter's side -------------------------------------
@@ -231,6 +252,7 @@ class SessionRuntime(LiveSession):
                 break
             future.set_exception(SessionClosedError("the live session closed before the command ran"))
         self._server.stop()
+        self.world.close()  # a real arm: stopped, and its robot let go
 
     # --- the loop ----------------------------------------------------------------------
     def _command(self, kind: str, payload: Any = None) -> Future:
@@ -308,6 +330,9 @@ class SessionRuntime(LiveSession):
             stepped = trial is not None and not trial.clock.paused
             if stepped and trial is not None:
                 self._step(trial, snap, now)
+            elif self.world.requires_enabling:
+                self._hold(trial, snap)
+            self._watch_fault(now)
             if self._guard("push", self.stream.push, default=0):
                 self._frames += 1
                 if stepped:
@@ -337,19 +362,27 @@ class SessionRuntime(LiveSession):
                 raise TrialError(f"trial {trial.trial_id} is still running: abort it before starting another")
             trial_id, duration_s, controller, policy = payload
             self._single_thread_blas()  # a map may have loaded another BLAS
+            if self.world.fault is not None:
+                raise TrialError(f"the robot has stopped with an error ({self.world.fault}): recover it first")
             self.world.reset_scene()
             self.monitor.reset()
             self.controller = controller
-            self._trial = Trial(trial_id, TrialClock(duration_s, now, waiting=policy.wait_for_page), controller,
-                                policy=policy)
+            # a real arm's reset takes seconds: the clock waits for it (see _gate)
+            waits = policy.wait_for_page or self.world.is_resetting
+            self._trial = Trial(trial_id, TrialClock(duration_s, now, waiting=waits), controller, policy=policy)
             self._subtasks = self._trial.subtasks
             self.page_health.trial_started()
             self._emit("trial_start", {"trial_id": trial_id, "duration_s": duration_s,
                                        "waits_for_page": policy.wait_for_page})
             return
+        if kind == "recover":
+            self._recover()
+            return
         if trial is None:
             raise TrialError(f"cannot {kind}: no trial is running")
-        if kind == "pause":
+        if kind == "mark":
+            self._mark(trial, payload, now)
+        elif kind == "pause":
             if not trial.clock.hold("experimenter", now):
                 raise TrialError("the trial is already paused")
             self._emit("pause", {"t": trial.clock.elapsed(now), "reason": "experimenter"})
@@ -363,14 +396,63 @@ class SessionRuntime(LiveSession):
         else:
             raise TrialError(f"unknown command {kind!r}")
 
+    def _recover(self) -> None:
+        """The experimenter's recovery of a real arm's error (TrialError: none, or refused)."""
+        world = self.world
+        if world.fault is None:
+            raise TrialError("the robot has no error to recover from")
+        if not world.recover():
+            raise TrialError(f"the robot did not recover: {world.fault or 'it still reports an error'}")
+
+    def _mark(self, trial: Trial, name: Any, now: float) -> None:
+        """The experimenter marks a subtask done now (a real arm has no detectors; in
+        simulation it corrects one): its time replaces a detector's."""
+        if name not in SUBTASKS:
+            raise TrialError(f"unknown subtask {name!r}: one of {', '.join(SUBTASKS)}")
+        if not trial.clock.started:
+            raise TrialError("the trial's clock has not started yet: nothing to mark")
+        t, before = round(trial.clock.elapsed(now), 4), trial.subtasks.get(name)
+        trial.subtasks[name] = t
+        self._emit("subtask", {"name": name, "t": t, "by": "experimenter", "replaces": before})
+
+    def _watch_fault(self, now: float) -> None:
+        """A real arm's error ends the running trial (aborted: it is offered again) and is
+        reported once as ``robot_fault``; its recovery as ``robot_recovered``."""
+        fault = self.world.fault
+        if fault == self._fault:
+            return
+        self._fault = fault
+        if fault is None:
+            self._emit("robot_recovered", {})
+            return
+        trial = self._trial
+        self._emit("robot_fault", {"message": fault, "trial_id": None if trial is None else trial.trial_id})
+        if trial is not None:
+            self._end("aborted", now)
+            self._last_end = {"trial_id": trial.trial_id, "reason": "aborted", "robot_stopped": True}
+
+    def _hold(self, trial: Trial | None, snap: InputSnapshot) -> None:
+        """A tick without a running clock on a real arm: zero commands keep its state read
+        and a lost robot noticed; before the clock starts, the trial's reset to the start
+        pose moves while the participant holds the enabling button."""
+        world = self.world
+        stale = snap.age_s > self.config.stale_after_s or snap.hidden
+        world.enabled = trial is not None and not trial.clock.started and snap.enable and not stale
+        self._guard("world", world.step, np.zeros(7))
+
     def _gate(self, trial: Trial, snap: InputSnapshot, now: float) -> bool:
         """The page decides when the clock runs (see :class:`ClockPolicy`): start a waiting
-        clock once the page is ready; hold it (reason ``page``) while the page is away.
-        True when the clock started or went on in this tick."""
+        clock once the page is ready (and a real arm has reached its start pose); hold it
+        (reason ``page``) while the page is away. True when the clock started or went on
+        in this tick."""
         clock, policy = trial.clock, trial.policy
         self._waiting_for = policy.page_missing(snap.page, snap.hidden)
         ready = not self._waiting_for
         if not clock.started:
+            if not policy.wait_for_page:
+                self._waiting_for, ready = [], True
+            if self.world.is_resetting:
+                self._waiting_for, ready = [*self._waiting_for, "arm"], False
             if ready:
                 clock.begin(now)
                 self._emit("clock_start", {"waited_s": round(clock.waited_s, 4)})
@@ -450,6 +532,7 @@ class SessionRuntime(LiveSession):
             "clock": clock_state(trial),
             "waiting_for": list(self._waiting_for) if trial is not None and trial.clock.paused else [],
             "last_end": self._last_end,
+            "arm": arm_state(self.world),
         }
         with self._status_lock:
             self._status = status

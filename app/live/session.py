@@ -60,8 +60,10 @@ class LiveSession(ABC):
         latency_ms (the client's round trip) or None, running, paused (by the
         experimenter), clock (see :func:`app.live.runtime.clock_state`), waiting_for
         (what the page lacks while the clock waits or is held for it: page, visible,
-        view, input; see :meth:`ClockPolicy.page_missing`), last_end ({trial_id,
-        reason} of the last trial that ended, or None)."""
+        view, input, see :meth:`ClockPolicy.page_missing`; and arm, a real arm still on
+        its way to the start pose), last_end ({trial_id, reason, and robot_stopped when a
+        real arm's error ended it} of the last trial that ended, or None), arm (see
+        :func:`app.live.runtime.arm_state`; None until the worker's first report)."""
 
     @abstractmethod
     def stats(self) -> dict[str, Any]:
@@ -95,6 +97,17 @@ class LiveSession(ABC):
     def abort(self) -> Future:
         """End the running trial now, reason ``aborted``."""
         return self._command("abort")
+
+    def recover(self) -> Future:
+        """The experimenter's recovery of a real arm's error (TrialError through the future:
+        no error stands, or the robot refused)."""
+        return self._command("recover")
+
+    def mark(self, subtask: str) -> Future:
+        """The experimenter marks ``subtask`` (grab, pour, dispose) done now in the running
+        trial; its time replaces a detector's (TrialError: no trial, an unknown subtask, or
+        a clock not yet started)."""
+        return self._command("mark", subtask)
 
     def status_message(self) -> dict[str, Any]:
         """:meth:`status` as a message for the participant's WebSocket."""

@@ -50,6 +50,7 @@ from app.live.session import LiveSession
 from app.live.sinks import SampleSink
 from app.live.threads import realtime_here
 from app.live.trial import SUBTASKS, ClockPolicy, TrialClock, TrialSummary
+from app.robot.errors import RobotUnavailableError
 from app.sample import Sample
 from models.memory import return_freed_memory
 
@@ -167,7 +168,7 @@ class WorkerSessionRuntime(LiveSession):
         self._heard: dict[str, Any] = {"resets": 0, "gripper_toggles": 0, "subtasks": dict.fromkeys(SUBTASKS)}
         self._status: dict[str, Any] = {"t_left": None, "subtasks": dict.fromkeys(SUBTASKS), "mode": None,
                                         "latency_ms": None, "running": False, "paused": False, "clock": None,
-                                        "last_end": None, "waiting_for": []}
+                                        "last_end": None, "waiting_for": [], "arm": None}
         self._conn, self._process = (launcher or launch_local)(config, name, [str(p) for p in preload_maps])
         self.view_host = self._process.view_host
         self._room = select.poll()
@@ -187,6 +188,8 @@ class WorkerSessionRuntime(LiveSession):
         if not isinstance(hello, Ready):
             self._kill()
             reason = hello.reason if isinstance(hello, Failed) else repr(hello)
+            if isinstance(hello, Failed) and hello.robot_unavailable:
+                raise RobotUnavailableError(reason.removeprefix("RobotUnavailableError: "))
             raise RuntimeError(f"the live session worker could not start: {reason}")
         self._port: int = hello.port
         assert self._process.pid is not None  # started above
@@ -362,7 +365,7 @@ class WorkerSessionRuntime(LiveSession):
                 self._queued -= 1
 
     def _command(self, kind: str, payload: Any = None) -> Future:
-        return self._request(lambda rid: Request(rid=rid, command=kind))
+        return self._request(lambda rid: Request(rid=rid, command=kind, argument=payload))
 
     def _request(self, make: Callable[[int], Request | StartTrial]) -> Future:
         """Send the request ``make(rid)``; its future resolves with the worker's reply."""
@@ -511,7 +514,8 @@ def worker_main(conn: Connection, config: RuntimeConfig, name: str, preload_maps
         runtime = SessionRuntime(sink=outbox, on_event=outbox.event, on_trial_end=outbox.trial_end,
                                  config=config, name=name, controllers=controllers)
     except BaseException as exc:  # noqa: BLE001 - told to the server, which raises it
-        conn.send(Failed(reason=f"{type(exc).__name__}: {exc}"))
+        conn.send(Failed(reason=f"{type(exc).__name__}: {exc}",
+                         robot_unavailable=isinstance(exc, RobotUnavailableError)))
         return
     freeze_long_lived()  # the world, viewer and maps live as long as the worker (app.live.heap)
     return_freed_memory()  # what compiling the model and its meshes freed (about 70 MB) to the kernel
@@ -574,7 +578,9 @@ def _answer(runtime: SessionRuntime, send: Callable[[FromWorker], None], request
             reply(None, runtime.joint_positions())
             return
         else:
-            future = {"pause": runtime.pause, "resume": runtime.resume, "abort": runtime.abort}[request.command]()
+            future = (runtime.mark(request.argument or "") if request.command == "mark" else
+                      {"pause": runtime.pause, "resume": runtime.resume, "abort": runtime.abort,
+                       "recover": runtime.recover}[request.command]())
     except Exception as exc:  # noqa: BLE001 - goes back to the caller's future
         reply(exc)
         return

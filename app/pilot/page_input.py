@@ -20,12 +20,13 @@ __all__ = ["BUTTONS", "FrameClock", "input_frame", "page_frame", "ws_base"]
 
 
 def input_frame(seq: int, axes: Sequence[float] = (0.0, 0.0), buttons: Mapping[str, int] | None = None,
-                t_ms: float = 1000.0) -> str:
+                t_ms: float = 1000.0, enable: bool = False) -> str:
     """The JSON text of one input message: ``seq`` increasing per connection, ``t_ms`` the
-    page's clock [ms], ``buttons`` press counters (missing ones are 0)."""
+    page's clock [ms], ``buttons`` press counters (missing ones are 0), ``enable`` the
+    enabling button held (a real robot moves only then)."""
     counts = {name: int((buttons or {}).get(name, 0)) for name in BUTTONS}
     return json.dumps({"type": "input", "seq": int(seq), "t": float(t_ms),
-                       "axes": [float(a) for a in axes], "buttons": counts})
+                       "axes": [float(a) for a in axes], "buttons": counts, "enable": bool(enable)})
 
 
 def page_frame(view: bool = True, input_kind: str = "gamepad", render_fps: float | None = None) -> str:

@@ -28,6 +28,7 @@ from app.pilot.steering import Command, ConstantSteering, Steering
 from app.pilot.view import SceneWatcher
 
 Policy = Callable[[float, dict], tuple[float, float]]
+MAX_HELD_S = 120.0  # a trial's clock waiting or held longer than this is not waited for [s]
 Answer = Callable[[dict, dict], dict[str, int]]
 
 
@@ -63,6 +64,7 @@ class ScriptedParticipant:
     rate_hz: float = 60.0
     think_s: float = 0.0  # pause before each step [s]
     answer_s: float = 0.0  # time spent on a questionnaire before submitting it [s]
+    hold_enable: bool = True  # holds the enabling button throughout (a real robot moves only then)
     received: list[Any] = field(default_factory=list)  # every JSON body and WS message from the server
     done: list[tuple[str, str]] = field(default_factory=list)  # (kind, step id) the server acknowledged
 
@@ -130,15 +132,22 @@ class ScriptedParticipant:
 
     def _steer(self, ws, steering: Steering, watcher: SceneWatcher | None, duration: float,
                stop: threading.Event, latest: dict) -> None:
+        """Steer for the trial's ``duration`` [s] of running clock: time the server's clock
+        waits (for a real arm's reset to the start pose, say) or is held is added on, up to
+        MAX_HELD_S."""
         steering.start()
         counts = dict.fromkeys(BUTTONS, 0)
         clock, seq = FrameClock(self.rate_hz), 0
-        while clock.elapsed() < duration + 0.5 and not stop.is_set():
+        held, last_t = 0.0, 0.0
+        while clock.elapsed() < duration + 0.5 + held and not stop.is_set():
             t = clock.elapsed()
+            if latest.get("clock") in ("waiting", "paused", "page_away") and held < MAX_HELD_S:
+                held += t - last_t
+            last_t = t
             command = steering.act(t, dict(latest), None if watcher is None else watcher.table())
             for name, n in command.presses.items():
                 counts[name] += int(n)
-            ws.send(input_frame(seq, command.axes, counts, t_ms=t * 1000.0))
+            ws.send(input_frame(seq, command.axes, counts, t_ms=t * 1000.0, enable=self.hold_enable))
             seq += 1
             time.sleep(clock.wait_s())
 

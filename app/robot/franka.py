@@ -64,6 +64,8 @@ class FrankaArm:
     """
 
     requires_enabling = True
+    #: no simulated cup or containers: the experimenter marks the subtasks
+    simulated_scene = False
 
     def __init__(self, host: str, limits: SafetyLimits = SafetyLimits(), config: WorldConfig = WorldConfig(),
                  *, realtime: bool = False, connect_timeout_s: float = 15.0) -> None:
@@ -144,8 +146,8 @@ class FrankaArm:
     def step(self, joint_velocity: np.ndarray) -> None:
         """One control step: the command [rad/s] through the safety rules to the robot
         (ignored during a reset, zero while the enabling button is up or a fault stands).
-        A reset, once started, runs to its end whatever the button (not yet stopped on
-        release)."""
+        A reset moves only while the button is held: let go, it stops, and goes on when
+        the button is held again."""
         v = check_joint_velocity(joint_velocity)
         self.time += self.dt
         if self.fault is not None:
@@ -220,11 +222,16 @@ class FrankaArm:
 
     def _reset_step(self) -> None:
         """The reset's next move: wait for the velocity motion to end (a zero command,
-        sent once), then a joint motion to the start pose, then its end and the joints
-        settled."""
-        franky = self._franky
+        sent once), then, while the enabling button is held, a joint motion to the start
+        pose, then its end and the joints settled. The button let go during the motion
+        stops it (at the stop's dynamics) and the reset waits again."""
+        franky, limits = self._franky, self.limits
         if self._reset == "stopping":
-            self._send(np.zeros(7))
+            self._send(np.zeros(7), stop=True)
+            self._reset = "waiting"
+        elif self._reset == "moving" and not self.enabled:
+            self.robot.move(franky.JointStopMotion(franky.RelativeDynamicsFactor(
+                1.0, limits.stop_acceleration_factor, limits.stop_jerk_factor)), asynchronous=True)
             self._reset = "waiting"
         # franky 2.0's poll_motion is True once the last motion has finished (False while it
         # runs or is queued), whatever its docstring says, and raises the motion's errors;
@@ -235,6 +242,9 @@ class FrankaArm:
                 and np.abs(np.asarray(self.robot.state.q_d) - self.home).max() > TARGET_REACHED):
             return
         elif self._reset == "waiting":
+            if not self.enabled:
+                self.last_command = np.zeros(7)
+                return
             velocity = min(RESET_DYNAMICS[0], 0.8 * self.limits.max_joint_velocity / PANDA_FASTEST_JOINT)
             factor = franky.RelativeDynamicsFactor(velocity, *RESET_DYNAMICS[1:])
             self.robot.move(franky.JointMotion(franky.JointState(self.home.tolist()), relative_dynamics_factor=factor),

@@ -118,7 +118,8 @@ class DemoSession:
         self._condition = Condition.mode_switching()
         self.key = "demo" + secrets.token_hex(14)
         live.builders[self.key] = lambda: SessionRuntime(sink=self.sink, on_trial_end=self._on_end,
-                                                          controllers=live.conditions.factory, name="demo")
+                                                          controllers=live.conditions.factory, name="demo",
+                                                          config=live.runtime_config)  # the lab's arm too
 
     @property
     def runtime(self):

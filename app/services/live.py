@@ -29,12 +29,13 @@ from app.db.models import Participant
 from app.live.control import ControlSeats
 from app.live.heap import freeze_long_lived
 from app.live.registry import LiveSessions
-from app.live.runtime import EventCallback, SessionRuntime, TrialEndCallback
+from app.live.runtime import EventCallback, RuntimeConfig, SessionRuntime, TrialEndCallback
 from app.live.session import LiveSession
 from app.live.sinks import SampleSink
 from app.live.trial import ClockPolicy, TrialSummary
 from app.live.warm import WarmWorkers
 from app.live.worker import Launcher, WorkerSessionRuntime
+from app.robot.target import RobotTarget
 from app.services.abandoned import AbandonPolicy, PageAbsence
 from app.services.conditions import StudyConditions
 from app.services.flow import Flow, Where
@@ -61,7 +62,8 @@ class LiveHub:
 
     def __init__(self, db: Database, flow: Flow, conditions: StudyConditions, max_sessions: int = 16,
                  workers: bool = True, abandon: AbandonPolicy | None = None,
-                 view_origin: str | None = None, warm_workers: int = 0, ray_address: str | None = None) -> None:
+                 view_origin: str | None = None, warm_workers: int = 0, ray_address: str | None = None,
+                 robot: RobotTarget | None = None) -> None:
         """workers: each participant's session in a process of its own (:mod:`app.live.worker`);
         False: in threads of this process (one core for all of them). abandon: when a session
         whose page has gone is closed (:mod:`app.services.abandoned`). view_origin: the
@@ -69,7 +71,8 @@ class LiveHub:
         the page's own address, or on the other loopback name, see live-view.js). warm_workers:
         idle workers kept started (:mod:`app.live.warm`; with ``workers`` only). ray_address:
         each worker is an actor on this Ray cluster (:mod:`app.live.ray_worker`, imported only
-        then), not a child process."""
+        then), not a child process. robot: the sessions drive this real arm, one session at
+        a time (the settings refuse warm workers and Ray with it)."""
         self.db, self.flow, self.conditions, self.workers = db, flow, conditions, workers or bool(ray_address)
         self.launcher: Launcher | None = None
         if ray_address:
@@ -79,7 +82,13 @@ class LiveHub:
         self.view_origin = view_origin
         self.absence = PageAbsence(abandon or AbandonPolicy())
         self.samples = storage.SampleWriter(db)
-        self.sessions = LiveSessions(self._build, max_sessions=max_sessions)
+        #: what each session's runtime is built with (the arm it drives)
+        self.runtime_config = RuntimeConfig(robot=robot)
+        self.sessions = LiveSessions(self._build, max_sessions=1 if robot is not None else max_sessions,
+                                     full_reason=None if robot is None else (
+                                         f"the robot at {robot.host} is driven by another live session (a "
+                                         "participant's or the demonstrations page's); close it on the "
+                                         "dashboard first"))
         self._keys: dict[int, str] = {}  # participant id -> live key
         self._owner: dict[str, int] = {}  # live key -> participant id
         self._trial: dict[int, int] = {}  # participant id -> running trial id
@@ -116,7 +125,7 @@ class LiveHub:
                 idle.bind(**reports)
                 return idle
             return self._idle_worker(**reports)
-        runtime = SessionRuntime(**reports, controllers=self.conditions.factory)
+        runtime = SessionRuntime(**reports, controllers=self.conditions.factory, config=self.runtime_config)
         freeze_long_lived()  # the world and viewer live as long as the session (app.live.heap)
         return runtime
 
@@ -124,7 +133,7 @@ class LiveHub:
         """A worker with the maps the server checked at its start loaded before the first
         trial; without ``reports`` (sink, callbacks, name) an idle one, bound when taken."""
         return WorkerSessionRuntime(**{"name": "idle", **reports}, preload_maps=self.conditions.factory.loaded(),
-                                    launcher=self.launcher)
+                                    launcher=self.launcher, config=self.runtime_config)
 
     def key_of(self, participant_id: int) -> str:
         with self._lock:
@@ -211,6 +220,20 @@ class LiveHub:
         getattr(runtime, command)().result(timeout=5.0)
         if command == "abort":
             self.settle()
+
+    def mark(self, participant_id: int, subtask: str) -> None:
+        """The experimenter marks ``subtask`` done now in the participant's running trial."""
+        self._existing_or_404(participant_id).mark(subtask).result(timeout=5.0)
+
+    def recover(self, participant_id: int) -> None:
+        """The experimenter's recovery of the robot's error in the participant's session."""
+        self._existing_or_404(participant_id).recover().result(timeout=10.0)
+
+    def _existing_or_404(self, participant_id: int) -> LiveSession:
+        runtime = self.existing(participant_id)
+        if runtime is None:
+            raise storage.NotFoundError("this participant has no live session")
+        return runtime
 
     def settle(self) -> None:
         """Wait until every trial end reported so far is stored."""

@@ -1,4 +1,5 @@
-"""The experimenter's view of live sessions: status; pause, resume or abort a trial; close a session."""
+"""The experimenter's view of live sessions: status; pause, resume or abort a trial; mark its
+subtasks; recover a real arm's error; close a session."""
 
 from __future__ import annotations
 
@@ -37,6 +38,23 @@ def control_trial(participant_id: RowId, command: Literal["pause", "resume", "ab
     """Pause, resume or abort the participant's running trial (an aborted trial is offered again)."""
     storage.get_participant(db, participant_id=participant_id)
     ctx.live.control(participant_id, command)
+
+
+@router.post("/participants/{participant_id}/trial/mark/{subtask}", status_code=204)
+def mark_subtask(participant_id: RowId, subtask: Literal["grab", "pour", "dispose"], ctx: CtxDep,
+                 db: SessionDep, _: CurrentAdmin) -> None:
+    """Mark a subtask done now in the participant's running trial (a real arm has no
+    detectors; in simulation this corrects one): the outcome follows from the marks."""
+    storage.get_participant(db, participant_id=participant_id)
+    ctx.live.mark(participant_id, subtask)
+
+
+@router.post("/participants/{participant_id}/robot/recover", status_code=204)
+def recover_robot(participant_id: RowId, ctx: CtxDep, db: SessionDep, _: CurrentAdmin) -> None:
+    """Clear the robot's error (a reflex, a lost connection) once the experimenter has seen to
+    the arm; the trial it ended is offered again."""
+    storage.get_participant(db, participant_id=participant_id)
+    ctx.live.recover(participant_id)
 
 
 @router.post("/participants/{participant_id}/live/close", status_code=204)

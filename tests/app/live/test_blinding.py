@@ -63,7 +63,7 @@ def test_a_map_driven_session_names_no_map(noah_map):
         channel.close()
     assert "link7" in log.posed_leaves  # the map moved the arm on the page
     assert all(set(s) == {"type", "t_left", "subtasks", "mode", "latency_ms", "running", "paused", "clock", "last_end",
-                                     "waiting_for"}
+                                     "waiting_for", "arm"}
                for s in statuses)
     assert all(s["mode"] is None and s["running"] for s in statuses)
     received = set().union(*(strings_in(s) for s in statuses)) | log.strings | log.node_names

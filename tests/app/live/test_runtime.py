@@ -400,3 +400,90 @@ def test_a_world_that_needs_the_enabling_button_moves_only_while_it_is_held():
         runtime.step(STALE + 1)
         assert not runtime.world.enabled
 
+
+
+class RobotLikeArm(HeldButtonWorld):
+    """The simulated arm with the rules of a real one the loop relies on (a Franka's, tested
+    against franky-sim in tests/app/robot): no simulated scene (no cup, no detectors); a
+    trial's reset takes RESET_TICKS steps and moves on only while the enabling button is
+    held; ``fault`` is set by the test and cleared by :meth:`recover` if ``recoverable``."""
+
+    simulated_scene = False
+    RESET_TICKS = 30
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.fault: str | None = None
+        self.recoverable = True
+        self.reset_left = 0
+
+    def reset_scene(self) -> None:
+        super().reset_scene()
+        self.reset_left = self.RESET_TICKS
+
+    @property
+    def is_resetting(self) -> bool:
+        return self.reset_left > 0
+
+    def step(self, joint_velocity: np.ndarray) -> None:
+        if self.reset_left and self.enabled:
+            self.reset_left -= 1
+        super().step(np.zeros(7) if self.reset_left else joint_velocity)
+
+    def recover(self) -> bool:
+        if self.recoverable:
+            self.fault = None
+        return self.recoverable
+
+
+def test_a_real_arms_trial_waits_for_its_reset_is_marked_ends_on_a_fault_and_needs_recovery():
+    sink, log, arm = ListSink(), EventLog(), RobotLikeArm()
+    with SessionRuntime(world=arm, sink=sink, on_event=log.on_event, clock=ManualClock()) as runtime:
+        channel = runtime.open_input()
+        seq = iter(range(1, 10_000))
+
+        def run(ticks: int, enable: bool) -> None:
+            for _ in range(ticks):
+                channel.receive(input_frame(next(seq), (1.0, 0.0), enable=enable))
+                runtime.step()
+
+        start(runtime, 1)
+        run(10, enable=False)  # the button up: the reset waits, and so does the clock
+        status = runtime.status()
+        assert status["clock"] == "waiting" and status["waiting_for"] == ["arm"] and status["arm"]["resetting"]
+        assert arm.reset_left == RobotLikeArm.RESET_TICKS and not sink.of_trial(1)
+        run(RobotLikeArm.RESET_TICKS + 2, enable=True)
+        assert runtime.status()["clock"] == "running" and not arm.is_resetting
+        run(20, enable=True)
+        samples = sink.of_trial(1)
+        assert samples and all(x.cup_pos is None and x.cup_quat is None for x in samples)
+        assert moved(samples) > 0.005  # the stick moves the arm once the clock runs
+        with pytest.raises(TrialError, match="unknown subtask"):
+            command(runtime, runtime.mark("lift"))
+        command(runtime, runtime.mark("grab"))
+        grab = runtime.status()["subtasks"]["grab"]
+        assert grab is not None and grab > 0
+        assert ("subtask", {"name": "grab", "t": grab, "by": "experimenter", "replaces": None}) in [
+            (k, p) for k, p, _ in log.events]
+
+        arm.fault = "ControlException: motion aborted by reflex! [cartesian_reflex]"
+        run(1, enable=True)
+        status = runtime.status()
+        assert not status["running"] and status["arm"]["fault"] == arm.fault
+        assert status["last_end"] == {"trial_id": 1, "reason": "aborted", "robot_stopped": True}
+        kinds = [(k, p) for k, p, _ in log.events]
+        assert ("robot_fault", {"message": arm.fault, "trial_id": 1}) in kinds
+        assert [p["reason"] for k, p in kinds if k == "trial_end"] == ["aborted"]
+        with pytest.raises(TrialError, match="recover it first"):
+            command(runtime, runtime.start_trial(2, 30.0, Condition.mode_switching()))
+        arm.recoverable = False
+        with pytest.raises(TrialError, match="did not recover"):
+            command(runtime, runtime.recover())
+        arm.recoverable = True
+        command(runtime, runtime.recover())
+        runtime.step()
+        assert runtime.status()["arm"]["fault"] is None and "robot_recovered" in [k for k, _, _ in log.events]
+        with pytest.raises(TrialError, match="no error to recover"):
+            command(runtime, runtime.recover())
+        start(runtime, 2)  # offered again
+        assert runtime.status()["running"]

@@ -136,6 +136,32 @@ def test_the_reset_takes_the_arm_slowly_to_the_start_pose(franky_sim):
         assert np.abs(desired).max() <= 0.3 + 1e-6  # no faster than the participant's limit
 
 
+def test_a_reset_stops_when_the_button_is_let_go_and_goes_on_when_it_is_held(franky_sim):
+    still = lambda a: np.zeros(7)  # noqa: E731
+    with FrankaArm(franky_sim.host) as arm:
+        arm.enabled = True
+        drive(arm, 1.0, joint(0, 0.3))
+        arm.reset_arm()
+        drive(arm, 1.0, still)
+        assert arm.is_resetting
+        away = np.abs(arm.joint_positions() - HOME).max()
+        arm.enabled = False
+        drive(arm, 0.3, still)  # the stop
+        held_at = arm.joint_positions()
+        drive(arm, 0.5, still, measure=False)
+        assert arm.fault is None and arm.is_resetting
+        # still, from the positions (franky-sim's joint 7 velocity reads up to 0.1 rad/s at rest)
+        assert np.abs(arm.joint_positions() - held_at).max() < 0.5 * STILL
+        assert np.abs(held_at - HOME).max() > 0.02  # stopped on the way, not at the end
+        arm.enabled = True
+        deadline = time.monotonic() + 30.0
+        while arm.is_resetting and time.monotonic() < deadline:
+            drive(arm, 0.1, still, measure=False)
+        assert not arm.is_resetting and arm.fault is None
+        np.testing.assert_allclose(arm.joint_positions(), HOME, atol=0.01)
+        assert away > 0.05
+
+
 def test_the_gripper_closes_and_opens_while_the_loop_runs_on(franky_sim):
     with FrankaArm(franky_sim.host) as arm:
         opened = arm.gripper_opening()

@@ -1,0 +1,107 @@
+"""Hardware mode end to end: a real server drives franky-sim as its Franka through a whole
+condition over HTTP and WebSocket, the experimenter marks the subtasks, and everything is
+stored as in simulation (without a cup)."""
+
+from __future__ import annotations
+
+import json
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+from app import storage
+from app.db import Database
+from app.pilot.participant import ScriptedParticipant
+from tests.app.server.conftest import ServerProcess
+
+pytestmark = [pytest.mark.slow, pytest.mark.timeout(600)]
+
+
+def hardware_server(tmp_path: Path, host: str) -> ServerProcess:
+    return ServerProcess(f"sqlite:///{tmp_path / 'study.db'}", tmp_path, env={
+        "TELEOP_STUDY_ROBOT": "franka", "TELEOP_STUDY_ROBOT_HOST": host,
+        "TELEOP_STUDY_ROBOT_REALTIME": "false"})  # franky-sim: any kernel
+
+
+def mark_when_running(server: ServerProcess, pid: int, done: threading.Event, marked: list[str]) -> None:
+    """The experimenter: once the test trial's clock runs (the first condition's second
+    trial step), marks grab, pour and dispose."""
+    admin = server.admin()
+    try:
+        while not done.is_set():
+            live = admin.get("/api/admin/live").json()["sessions"]
+            mine = [s for s in live if s["participant_id"] == pid]
+            if mine and mine[0]["running"] and mine[0]["clock"] == "running" and mine[0]["step"] == "c1.trial2":
+                for subtask in ("grab", "pour", "dispose"):
+                    r = admin.post(f"/api/admin/participants/{pid}/trial/mark/{subtask}")
+                    assert r.status_code == 204, r.text
+                    marked.append(subtask)
+                    time.sleep(0.5)
+                return
+            time.sleep(0.1)
+    finally:
+        admin.close()
+
+
+def test_a_whole_condition_on_the_robot_through_http_and_websocket(franky_sim, tmp_path):
+    server = hardware_server(tmp_path, franky_sim.host).start()
+    try:
+        admin = server.admin()
+        study = admin.get("/api/admin/studies").json()[0]
+        enrolled = admin.post(f"/api/admin/studies/{study['id']}/participants", json={}).json()
+        assert enrolled["condition_order"][0] == "ms"  # mode switching first
+        p = ScriptedParticipant(server.url, enrolled["token"])
+        state = p._call("POST", "/consent")
+        done, marked = threading.Event(), []
+        experimenter = threading.Thread(target=mark_when_running, args=(server, enrolled["id"], done, marked))
+        experimenter.start()
+        try:
+            while state["step"]["kind"] == "trial":  # the first condition's training and test trials
+                state = p.run_trial(state["step"]["id"])
+        finally:
+            done.set()
+            experimenter.join(30)
+        assert state["step"]["kind"] == "questionnaire"
+        assert marked == ["grab", "pour", "dispose"]
+        statuses = [m for m in p.received if isinstance(m, dict) and m.get("type") == "status"]
+        # the clock waited while the arm went to its start pose (the participant holding the button)
+        assert any(s["clock"] == "waiting" and "arm" in s["waiting_for"] for s in statuses)
+        assert all(s["arm"]["needs_enable"] for s in statuses if s.get("arm"))
+        p.close()
+        admin.close()
+    finally:
+        server.stop()
+
+    db = Database(server.database_url)
+    try:
+        with db.session() as s:
+            trials = storage.list_trials(s, participant_id=enrolled["id"])
+            assert [(t.kind.value, t.status.value) for t in trials] == [("training", "completed"),
+                                                                       ("test", "completed")]
+            training, test = trials
+            assert test.outcome.value == "full"  # from the experimenter's marks
+            assert all(getattr(test, f"{k}_s") is not None for k in ("grab", "pour", "dispose"))
+            for t in trials:
+                rows = list(storage.iter_samples(s, trial_ids=[t.id]))
+                assert 0.8 * 60 * t.duration_s <= len(rows) <= 60 * t.duration_s + 5, len(rows)
+                assert all(r["cup_x"] is None and r["cup_qw"] is None for r in rows)  # no cup on a robot
+                first, last = rows[0], rows[-1]
+                moved = sum((last[f"ee_{a}"] - first[f"ee_{a}"]) ** 2 for a in "xyz") ** 0.5
+                assert moved > 0.01, (t.step_id, moved)  # the stick moved the real arm
+            events = storage.list_events(s, participant_id=enrolled["id"])
+            marks = [e.payload for e in events if e.kind == "subtask"]
+            assert [m["name"] for m in marks] == ["grab", "pour", "dispose"]
+            assert all(m["by"] == "experimenter" for m in marks)
+            assert not [e for e in events if e.kind == "robot_fault"]
+    finally:
+        db.dispose()
+    assert json.dumps(marks)  # stored as JSON
+
+
+def test_hardware_mode_without_a_robot_says_so_at_start(tmp_path):
+    server = hardware_server(tmp_path, "127.0.0.97")
+    with pytest.raises(RuntimeError) as caught:
+        server.start()
+    assert "no Franka answers at '127.0.0.97'" in str(caught.value)
