@@ -31,7 +31,8 @@ export class Controls {
 
   /**
    * {axes [x, y], source "gamepad" | "keyboard" | null, pad {connected, id, raw, pressed},
-   *  edges {gripper, mode, reset}}. The stick of the pad wins when it is off centre.
+   *  edges {gripper, mode, reset}, enable}. The stick of the pad wins when it is off centre;
+   * enable: the enabling button (a trigger, or Shift) is held (a real robot moves only then).
    */
   read() {
     const pad = this.gamepad.read();
@@ -50,6 +51,6 @@ export class Controls {
       edges[name] = pad.edges[name] + keys.edges[name] + this.extra[name];
     }
     this.extra = noPresses();
-    return { axes, source, pad, keys, edges };
+    return { axes, source, pad, keys, edges, enable: Boolean(pad.enable || keys.enable) };
   }
 }

@@ -10,9 +10,12 @@
 //   gripper (open/close) = A / Cross (0) or the right shoulder button (5)
 //   mode (next mode)     = B / Circle (1) or the left shoulder button (4)
 //   reset (robot to start) = Y / Triangle (3)
+//   enable (a real robot moves only while it is held) = either trigger (6, 7)
 // A browser reports a pad only after a button press on the page (a privacy rule).
 
 export const DEADZONE = 0.15;
+/** The enabling button of a real robot: held, the arm may move; let go, it stops. */
+export const ENABLE = { indices: [6, 7], names: "a trigger (LT or RT)" };
 export const BUTTONS = {
   gripper: { indices: [0, 5], names: "A (or right shoulder)" },
   mode: { indices: [1, 4], names: "B (or left shoulder)" },
@@ -64,7 +67,7 @@ export class GamepadInput {
     this.pad = pad;
     const out = { connected: Boolean(pad), id: pad ? pad.id : null, raw: [0, 0], axes: [0, 0],
                   pressed: { gripper: false, mode: false, reset: false },
-                  edges: { gripper: 0, mode: 0, reset: 0 } };
+                  edges: { gripper: 0, mode: 0, reset: 0 }, enable: false };
     if (!pad) {
       this.was = { gripper: false, mode: false, reset: false };
       return out;
@@ -79,6 +82,7 @@ export class GamepadInput {
       if (now && !this.was[name]) out.edges[name] = 1;
       this.was[name] = now;
     }
+    out.enable = ENABLE.indices.some((i) => pressed(pad.buttons[i]));
     return out;
   }
 }

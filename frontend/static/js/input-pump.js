@@ -46,7 +46,7 @@ export function startInputPump(controls, socket, view, { filter = (input) => inp
   const timer = setInterval(() => {
     reading = controls.read();
     const input = filter(reading);
-    if (socket) socket.sendInput(input.axes, input.edges);
+    if (socket) socket.sendInput(input.axes, input.edges, input.enable);
     if (performance.now() - lastCheckAt >= CHECK_EVERY_MS) report();
   }, SEND_EVERY_MS);
   // a new connection has not heard this page yet

@@ -1,6 +1,7 @@
 // The keyboard as a stick and buttons, where there is no gamepad.
 //   stick: arrow keys or W A S D (up = +y, right = +x; a diagonal is scaled to length 1)
 //   gripper: Space or G     mode: M     reset: R
+//   enable (held: a real robot may move): Shift
 // Keys are only taken while `enabled` (the trial screen and the controller check); then the
 // page does not scroll with them. A key held when the window loses focus is let go. `used`
 // says a control key was pressed on this page (the keyboard is then a working controller).
@@ -10,8 +11,9 @@ const STICK = {
   ArrowLeft: [-1, 0], KeyA: [-1, 0], ArrowRight: [1, 0], KeyD: [1, 0],
 };
 const BUTTON_KEYS = { Space: "gripper", KeyG: "gripper", KeyM: "mode", KeyR: "reset" };
+const ENABLE_KEYS = new Set(["ShiftLeft", "ShiftRight"]);
 export const KEY_NAMES = {
-  stick: "arrow keys or W A S D", gripper: "Space or G", mode: "M", reset: "R",
+  stick: "arrow keys or W A S D", gripper: "Space or G", mode: "M", reset: "R", enable: "Shift",
 };
 
 function typing(target) {
@@ -54,6 +56,9 @@ export class KeyboardInput {
       this.held.add(code);
       this.used = true;
       e.preventDefault();
+    } else if (ENABLE_KEYS.has(code)) {
+      this.held.add(code);
+      this.used = true;
     } else if (code in BUTTON_KEYS) {
       if (!e.repeat) this.edges[BUTTON_KEYS[code]] += 1;
       this.held.add(code);
@@ -67,7 +72,8 @@ export class KeyboardInput {
     if (this.enabled && (e.code in STICK || e.code in BUTTON_KEYS) && !typing(e.target)) e.preventDefault();
   }
 
-  /** {axes [x, y], pressed {...}, edges {...}, active}; edges are new presses since the last read. */
+  /** {axes [x, y], pressed {...}, edges {...}, active, enable}; edges are new presses since the
+   * last read; enable: the enabling key is held. */
   read() {
     let x = 0;
     let y = 0;
@@ -86,7 +92,8 @@ export class KeyboardInput {
     this.edges = { gripper: 0, mode: 0, reset: 0 };
     const pressed = { gripper: false, mode: false, reset: false };
     for (const code of this.held) if (code in BUTTON_KEYS) pressed[BUTTON_KEYS[code]] = true;
-    return { axes: [x, y], pressed, edges, active: m > 0 };
+    const enable = this.enabled && [...this.held].some((code) => ENABLE_KEYS.has(code));
+    return { axes: [x, y], pressed, edges, active: m > 0, enable };
   }
 
   clear() {

@@ -2,7 +2,8 @@
 // the experimenter's recording page uses the same protocol on its own path (/ws/demo/{key}).
 //
 // Sends an input message per call of sendInput (the input pump calls it 60 times a second,
-// see input-pump.js): {"type": "input", seq, t, axes [x, y], buttons {gripper, reset, mode}}
+// see input-pump.js): {"type": "input", seq, t, axes [x, y], buttons {gripper, reset, mode},
+// enable (the enabling button held: a real robot moves only then)}
 // where the buttons are PRESS COUNTERS since this connection opened (they restart at 0 on
 // every new connection); and the page's report of itself per call of sendPage: {"type":
 // "page", view, input, render_fps}. Pings once a second and reports the round trip it measured; tells the server
@@ -148,12 +149,13 @@ export class SessionSocket extends EventTarget {
   }
 
   /** Send the stick (axes [x, y] in [-1, 1]) and the new button presses (edges). */
-  sendInput(axes, edges) {
+  sendInput(axes, edges, enable = false) {
     if (this.state !== "open") return false;
     for (const name of BUTTON_NAMES) this.counts[name] += edges[name] || 0;
     const clamp = (v) => Math.max(-1, Math.min(1, Number.isFinite(v) ? v : 0));
     return this.send({ type: "input", seq: this.seq++, t: performance.now(),
-                       axes: [clamp(axes[0]), clamp(axes[1])], buttons: { ...this.counts } });
+                       axes: [clamp(axes[0]), clamp(axes[1])], buttons: { ...this.counts },
+                       enable: Boolean(enable) });
   }
 
   /** Say what the page can use: {view: bool, input: "gamepad" | "keyboard" | "none", render_fps}. */

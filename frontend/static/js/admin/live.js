@@ -14,6 +14,7 @@ let tbody = null;
 let viewing = null;
 
 function stateText(s) {
+  if (s.arm && s.arm.fault) return `robot stopped: ${s.arm.fault}`;
   if (s.session_status !== "active") return s.session_status;
   if (s.running) return runningTrialText(s);
   return s.kind === "trial" ? "waiting to start" : s.kind || "–";

@@ -43,7 +43,7 @@ function renderLive(live) {
     return replace(panel, h("p", {}, "No live session: it starts when the participant opens a trial step."));
   }
   if (!controls) {
-    controls = trialControls(pid, participant.code, refresh);
+    controls = trialControls(pid, participant.code, refresh, { hotkeys: true });
     const viewButton = h("button", { type: "button", class: "secondary", id: "toggle-view" }, "Show the 3-D view");
     const viewBox = h("div", { id: "view-box" });
     viewButton.addEventListener("click", () => {
@@ -55,12 +55,25 @@ function renderLive(live) {
     replace(panel, h("p", { id: "live-status", role: "status" }), controls.element, viewBox);
   }
   document.getElementById("live-status").textContent = liveText(live);
-  controls.update({ running: live.running, paused: live.paused, kind: live.session_status === "active" ? live.kind : null });
+  controls.update({ running: live.running, paused: live.paused, clock: live.clock, arm: live.arm,
+                    kind: live.session_status === "active" ? live.kind : null });
 }
 
 /** One line on the live session. With no participant page open, the latency is that of a page
  * gone, and between trials the subtasks are the last trial's: neither is shown as if current. */
 function liveText(live) {
+  const robot = robotText(live.arm);
+  return robot ? `${robot} ${trialLine(live)}` : trialLine(live);
+}
+
+/** A real robot's state for the experimenter: stopped with its message, or the enabling button. */
+function robotText(arm) {
+  if (!arm || !arm.needs_enable) return null;
+  if (arm.fault) return `The robot stopped: ${arm.fault}. See to the arm, then recover it.`;
+  return `Robot: ${arm.resetting ? "going to its start pose, " : ""}enabling button ${arm.enabled ? "held" : "not held"}.`;
+}
+
+function trialLine(live) {
   const pageOpen = live.pages_open === undefined || live.pages_open > 0;
   const latency = pageOpen && live.latency_ms !== null ? `latency ${Math.round(live.latency_ms)} ms` : null;
   if (live.running) {

@@ -8,13 +8,15 @@
 
 import { h, announce, clock } from "../dom.js";
 import { KEY_NAMES } from "../keyboard.js";
-import { BUTTONS } from "../gamepad.js";
+import { BUTTONS, ENABLE } from "../gamepad.js";
 import { connectionLine, subtaskList } from "../live-widgets.js";
 import { startInputPump } from "../input-pump.js";
 
 const ENDED = {
   completed: "That trial is over.",
   aborted: "The experimenter stopped that trial. It will be repeated: you will do it again from the start.",
+  robot_stopped: "The robot stopped for safety, which ended that trial. The experimenter will see to it; "
+    + "the trial will be repeated from the start.",
 };
 
 const MISSING = {
@@ -22,7 +24,9 @@ const MISSING = {
   visible: "this page is hidden",
   view: "the 3-D view is still loading",
   input: "no controller works yet: press any button on your controller, or use the keys",
+  arm: `the robot is going back to its start position: hold ${ENABLE.names} or ${KEY_NAMES.enable} while it moves`,
 };
+const HOLD_TO_MOVE = `This is a real robot: it moves only while you hold ${ENABLE.names} or the ${KEY_NAMES.enable} key. Let go and it stops at once.`;
 
 /** What the clock waits for, in words, from the server's status (clock, waiting_for). */
 function clockWords(status) {
@@ -55,6 +59,11 @@ export function show(root, app) {
   const subtasks = subtaskList();
   const connection = connectionLine(socket);
   const paused = h("p", { class: "paused-banner", role: "status", hidden: true }, "Paused by the experimenter: the robot and the timer wait.");
+  // a real robot: the enabling button, whether it is held now, and a stop for safety
+  const enableState = h("strong", { id: "enable-state" }, "");
+  const enableNote = h("p", { class: "card enable-note", id: "enable-note", hidden: true }, HOLD_TO_MOVE, " ", enableState);
+  const faultNote = h("p", { class: "paused-banner", id: "robot-fault", role: "alert", hidden: true },
+    "The robot stopped for safety. The experimenter will see to it; this trial will be repeated.");
   const clockNote = h("p", { class: "clock-note", id: "clock-note", role: "status", hidden: true });
   const padPrompt = h("p", { class: "pad-prompt", id: "pad-prompt", role: "alert", hidden: true },
     `No controller seen: press any button on your controller. The keys work too (${KEY_NAMES.stick}).`);
@@ -70,6 +79,8 @@ export function show(root, app) {
       clockNote,
       padPrompt,
       paused,
+      faultNote,
+      enableNote,
       modeBox,
       h("div", { class: "card" }, h("h2", { class: "card-title" }, "Done so far"), subtasks.element),
       reset,
@@ -114,6 +125,11 @@ export function show(root, app) {
         }
       }
       paused.hidden = !s.paused;
+      const arm = s.arm || {};
+      enableNote.hidden = !arm.needs_enable;
+      faultNote.hidden = !arm.fault;
+      const held = arm.enabled ? "Held: the robot may move." : "Not held: the robot stays still.";
+      if (arm.needs_enable && enableState.textContent !== held) enableState.textContent = held;
       modeBox.hidden = !s.mode;
       if (s.mode && s.mode !== lastMode) {
         modeValue.textContent = s.mode;
@@ -124,7 +140,7 @@ export function show(root, app) {
     } else if (wasRunning) {
       wasRunning = false;
       timeLeft.textContent = clock(0);
-      const reason = s.last_end && s.last_end.reason;
+      const reason = s.last_end && (s.last_end.robot_stopped ? "robot_stopped" : s.last_end.reason);
       app.flash = ENDED[reason] || ENDED.completed;
       followEnd();
     }
