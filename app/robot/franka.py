@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import logging
 import threading
+import time
 from typing import Any
 
 import mujoco
@@ -42,6 +43,7 @@ RESET_TOLERANCE = 0.01
 TARGET_REACHED = 1e-3  # rad: the robot's desired joint positions are the start pose
 RESET_SETTLE_S = 2.0
 GRIPPER_POLL_S = 0.1  # the width is read this often, off the loop's thread
+RECOVER_SETTLE_S = 1.0  # after a recovery, how long the robot's state may still show its errors [s]
 
 
 def import_franky() -> Any:
@@ -185,8 +187,9 @@ class FrankaArm:
 
     def _read(self) -> None:
         """The measured joints into the twin; a reflex the robot reports becomes the fault."""
-        if self.robot.has_errors:
-            raise RobotFaultError(str(self.robot.state.current_errors))
+        if self.robot.has_errors:  # the errors read as a list of names, e.g. ["cartesian_reflex"]
+            names = str(self.robot.state.current_errors).strip("[]").replace('"', "")
+            raise RobotFaultError(f"the robot stopped with an error: {names}")
         self._q = np.asarray(self.robot.current_joint_positions, dtype=np.float64)
         self._update_twin()
 
@@ -198,7 +201,7 @@ class FrankaArm:
         mujoco.mj_comPos(self.model, d)  # for the Jacobian
 
     def _fail(self, exc: BaseException) -> None:
-        self.fault = f"{type(exc).__name__}: {exc}"
+        self.fault = str(exc) if isinstance(exc, RobotFaultError) else f"{type(exc).__name__}: {exc}"
         self.last_command = np.zeros(7)
         self._reset = None
         log.error("robot %s stopped: %s", self.host, self.fault)
@@ -290,15 +293,30 @@ class FrankaArm:
     # --- the experimenter's side -------------------------------------------------------
     def recover(self) -> bool:
         """The experimenter's error recovery: True if the robot cleared its errors (the
-        fault is then cleared too)."""
+        fault is then cleared too). A robot that cannot be reached keeps its fault, now
+        saying so."""
         try:
             ok = bool(self.robot.recover_from_errors())
-        except self._franky.Exception as exc:
+            # the answer can come before the robot's next state says the errors are gone
+            deadline = time.monotonic() + RECOVER_SETTLE_S
+            while not ok and time.monotonic() < deadline:
+                time.sleep(0.01)
+                ok = not self.robot.has_errors
+        except (self._franky.Exception, RuntimeError) as exc:  # a lost connection: RuntimeError
             self.fault = f"{type(exc).__name__}: {exc}"
             return False
         if ok:
+            self._drop_aborted_motion()
             self.fault = None
         return ok
+
+    def _drop_aborted_motion(self) -> None:
+        """franky keeps the error of the motion the fault aborted and raises it at the next
+        move or poll: taken here, once, so that the recovered arm starts afresh."""
+        try:
+            self.robot.poll_motion()
+        except (self._franky.Exception, RuntimeError) as exc:
+            log.info("robot %s: after recovery, the aborted motion said: %s", self.host, exc)
 
     def close(self) -> None:
         """Stop the arm (a zero command, waited for) and the gripper's reader, and let the

@@ -27,6 +27,7 @@ from app import storage
 from app.db import Database
 from app.db.models import Participant
 from app.live.control import ControlSeats
+from app.live.errors import TrialError
 from app.live.heap import freeze_long_lived
 from app.live.registry import LiveSessions
 from app.live.runtime import EventCallback, RuntimeConfig, SessionRuntime, TrialEndCallback
@@ -168,6 +169,10 @@ class LiveHub:
         assert step.condition_id is not None and step.duration_s is not None  # a trial step has both
         live_condition = self.conditions.live(protocol.condition(step.condition_id))
         runtime = self.runtime(participant.id)
+        fault = (runtime.status().get("arm") or {}).get("fault")
+        if fault:  # refused before a trial is recorded (the loop refuses it too)
+            raise TrialError(f"the robot has stopped with an error ({fault}): the experimenter must recover it "
+                             "first")
         started = self.flow.start_trial(db, participant, step_id)
         if not started.new:  # a double click, or a retry whose answer was lost: the trial runs already
             return started.where

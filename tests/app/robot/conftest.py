@@ -29,6 +29,11 @@ class SimulatedFranka:
     host: str
     process: subprocess.Popen
 
+    def reflex(self) -> None:
+        """The robot stops with a Cartesian reflex, as at a collision (only a server started
+        from :mod:`tests.app.robot.reflex_franky_sim`)."""
+        self.process.send_signal(signal.SIGUSR1)
+
     def kill(self) -> None:
         """The robot's controller lost at once (a cable pulled, a crash)."""
         if self.process.poll() is None:
@@ -36,9 +41,12 @@ class SimulatedFranka:
             self.process.wait(timeout=10)
 
 
-def start_franky_sim(timeout_s: float = 60.0) -> SimulatedFranka:
-    script = Path(sys.executable).with_name("franky-sim")
-    process = subprocess.Popen([str(script), "--simulator", "mujoco"], stdout=subprocess.PIPE,
+def start_franky_sim(timeout_s: float = 60.0, reflexes: bool = False) -> SimulatedFranka:
+    """franky-sim's server with its MuJoCo backend; ``reflexes``: the one that can also stop
+    with a reflex (:mod:`tests.app.robot.reflex_franky_sim`)."""
+    command = ([sys.executable, str(Path(__file__).with_name("reflex_franky_sim.py"))] if reflexes
+               else [str(Path(sys.executable).with_name("franky-sim")), "--simulator", "mujoco"])
+    process = subprocess.Popen(command, stdout=subprocess.PIPE,
                                stderr=subprocess.STDOUT, text=True, bufsize=1,
                                start_new_session=True)
     deadline, seen = time.monotonic() + timeout_s, []
@@ -58,6 +66,16 @@ def start_franky_sim(timeout_s: float = 60.0) -> SimulatedFranka:
 @pytest.fixture
 def franky_sim() -> Iterator[SimulatedFranka]:
     sim = start_franky_sim()
+    try:
+        yield sim
+    finally:
+        sim.kill()
+
+
+@pytest.fixture
+def reflex_franky_sim() -> Iterator[SimulatedFranka]:
+    """franky-sim that stops with a reflex on :meth:`SimulatedFranka.reflex`."""
+    sim = start_franky_sim(reflexes=True)
     try:
         yield sim
     finally:

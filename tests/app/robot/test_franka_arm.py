@@ -199,6 +199,25 @@ def test_a_lost_robot_is_reported_and_nothing_more_is_sent(franky_sim):
         assert np.all(arm.last_command == 0)
 
 
+def test_a_reflex_stops_the_arm_is_reported_with_the_robots_message_and_recovered(reflex_franky_sim):
+    with FrankaArm(reflex_franky_sim.host) as arm:
+        arm.enabled = True
+        drive(arm, 0.5, joint(0, 0.2))
+        reflex_franky_sim.reflex()
+        deadline = time.monotonic() + 10.0
+        while arm.fault is None and time.monotonic() < deadline:
+            drive(arm, 0.1, joint(0, 0.2), measure=False)
+        assert arm.fault is not None and "cartesian_reflex" in arm.fault, arm.fault
+        held = arm.joint_positions()
+        drive(arm, 0.5, joint(0, 0.2), measure=False)  # nothing is sent while the fault stands
+        assert np.all(arm.last_command == 0)
+        np.testing.assert_allclose(arm.robot.current_joint_positions, held, atol=0.005)
+        assert arm.recover() and arm.fault is None
+        q0 = arm.joint_positions()
+        drive(arm, 0.5, joint(0, 0.2), measure=False)  # recovered: it moves again
+        assert arm.fault is None and arm.joint_positions()[0] - q0[0] > 0.03
+
+
 def test_no_robot_at_the_host_says_so_at_start():
     with pytest.raises(RobotUnavailableError, match="no Franka answers at '127.0.0.97'"):
         FrankaArm("127.0.0.97")

@@ -100,6 +100,61 @@ def test_a_whole_condition_on_the_robot_through_http_and_websocket(franky_sim, t
     assert json.dumps(marks)  # stored as JSON
 
 
+def test_a_reflex_ends_the_trial_the_dashboard_shows_it_and_the_experimenter_recovers(reflex_franky_sim, tmp_path):
+    server = hardware_server(tmp_path, reflex_franky_sim.host).start()
+    admin = server.admin()
+    try:
+        study = admin.get("/api/admin/studies").json()[0]
+        enrolled = admin.post(f"/api/admin/studies/{study['id']}/participants", json={}).json()
+        pid = enrolled["id"]
+        p = ScriptedParticipant(server.url, enrolled["token"])
+        state = p._call("POST", "/consent")
+        step = state["step"]["id"]
+
+        def session() -> dict:
+            return next(s for s in admin.get("/api/admin/live").json()["sessions"] if s["participant_id"] == pid)
+
+        def reflex_once_running() -> None:
+            deadline = time.monotonic() + 120
+            while time.monotonic() < deadline:
+                live = [s for s in admin.get("/api/admin/live").json()["sessions"] if s["participant_id"] == pid]
+                if live and live[0]["clock"] == "running":
+                    reflex_franky_sim.reflex()
+                    return
+                time.sleep(0.1)
+
+        robot = threading.Thread(target=reflex_once_running)
+        robot.start()
+        state = p.run_trial(step)
+        robot.join(10)
+        assert state["step"]["id"] == step and not state["running"]  # the same trial, offered again
+        fault = session()["arm"]["fault"]
+        assert fault and "cartesian_reflex" in fault  # the robot's message, on the dashboard
+        ended = [m for m in p.received if isinstance(m, dict) and m.get("type") == "status" and m.get("last_end")]
+        assert ended[-1]["last_end"]["robot_stopped"]
+        r = p.http.post(f"/api/p/{enrolled['token']}/trials/{step}/start")
+        assert r.status_code == 409 and "must recover it first" in r.text  # not before the experimenter's recovery
+        assert admin.post(f"/api/admin/participants/{pid}/robot/recover").status_code == 204
+        assert session()["arm"]["fault"] is None
+        r = admin.post(f"/api/admin/participants/{pid}/robot/recover")
+        assert r.status_code == 409 and "no error" in r.text
+        state = p.run_trial(step)  # the repeated trial runs to its end
+        assert state["step"]["id"] != step
+        p.close()
+    finally:
+        admin.close()
+        server.stop()
+    db = Database(server.database_url)
+    try:
+        with db.session() as s:
+            trials = storage.list_trials(s, participant_id=pid)
+            assert [(t.attempt, t.status.value) for t in trials] == [(1, "aborted"), (2, "completed")]
+            kinds = [e.kind for e in storage.list_events(s, participant_id=pid)]
+            assert kinds.count("robot_fault") == 1 and kinds.count("robot_recovered") == 1
+    finally:
+        db.dispose()
+
+
 def test_hardware_mode_without_a_robot_says_so_at_start(tmp_path):
     server = hardware_server(tmp_path, "127.0.0.97")
     with pytest.raises(RuntimeError) as caught:
