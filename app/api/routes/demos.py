@@ -75,6 +75,15 @@ def record(action: Literal["start", "stop", "discard"], ctx: CtxDep, _: CurrentA
     return session.status()
 
 
+@router.post("/api/admin/demos/session/recover")
+def recover_robot(ctx: CtxDep, _: CurrentAdmin) -> dict:
+    """Clear the robot's error (a reflex, a lost connection) in the recording session, once the
+    experimenter has seen to the arm (409: no error stands, or the robot refused)."""
+    session = demo_session(ctx)
+    session.runtime.recover().result(timeout=10.0)
+    return session.status()
+
+
 @router.post("/api/admin/demos/save")
 def save(body: SaveIn, ctx: CtxDep, _: CurrentAdmin) -> dict:
     """Save the pending recordings to a demonstration file (added after those already in it)."""

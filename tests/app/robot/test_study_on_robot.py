@@ -160,3 +160,41 @@ def test_hardware_mode_without_a_robot_says_so_at_start(tmp_path):
     with pytest.raises(RuntimeError) as caught:
         server.start()
     assert "no Franka answers at '127.0.0.97'" in str(caught.value)
+
+
+def test_demonstrations_are_recorded_on_the_robot_into_the_same_file(franky_sim, tmp_path):
+    from fastapi.testclient import TestClient
+
+    from app.config import load_settings
+    from app.main import create_app
+    from app.services.demos import MAX_RECORDING_S
+    from app.sim.demo_file import read_demo_file
+    from tests.app.server.test_access import ADMIN_PASSWORD, login
+    from tests.app.server.test_demos import REPO_MAPS
+
+    settings = load_settings(database_url=f"sqlite:///{tmp_path / 'study.db'}", admin_password=ADMIN_PASSWORD,
+                             protocol="short", data_dir=tmp_path / "data", map_root=REPO_MAPS.parent,
+                             robot="franka", robot_host=franky_sim.host, robot_realtime=False, live_workers=False)
+    with TestClient(create_app(settings)) as client:
+        login(client)
+        session = client.post("/api/admin/demos/session").json()
+        with client.websocket_connect(session["socket"]) as ws:
+            assert client.post("/api/admin/demos/record/start").status_code == 200
+            t0, seq, recorded_s = time.monotonic(), 0, 0.0
+            while time.monotonic() - t0 < 60 and recorded_s < 1.5:  # after the reset to the start pose
+                ws.send_text(json.dumps({"type": "input", "seq": seq, "t": seq * 16.7, "axes": [0.8, 0.0],
+                                         "buttons": {"gripper": 0, "reset": 0, "mode": 0}, "enable": True}))
+                seq += 1
+                time.sleep(1 / 60)
+                if seq % 30 == 0:
+                    live = client.get("/api/admin/demos").json()["session"]["live"]
+                    if live["clock"] == "running":
+                        recorded_s = MAX_RECORDING_S - live["t_left"]
+            stopped = client.post("/api/admin/demos/record/stop").json()
+        assert stopped["recording"] is not None and stopped["recording"]["duration_s"] > 0.9
+        assert stopped["live"]["arm"]["needs_enable"]
+        assert client.post("/api/admin/demos/save", json={"name": "on-the-arm"}).status_code == 200
+    trajs, _period = read_demo_file(tmp_path / "data" / "demos" / "on-the-arm.npz")
+    assert len(trajs) == 1
+    moved = abs(trajs[0].joint_positions[-1] - trajs[0].joint_positions[0]).max()
+    assert moved > 0.02  # the experimenter's stick drove the real arm during the recording

@@ -6,7 +6,7 @@
 import { h, replace, announce, clock } from "../dom.js";
 import { Controls } from "../controls.js";
 import { SessionSocket } from "../session-socket.js";
-import { BUTTONS } from "../gamepad.js";
+import { BUTTONS, ENABLE } from "../gamepad.js";
 import { KEY_NAMES } from "../keyboard.js";
 import { SUBTASKS, connectionLine, subtaskList } from "../live-widgets.js";
 import { LiveView } from "../live-view.js";
@@ -60,6 +60,11 @@ class Recorder {
     this.gripper = h("button", { type: "button", class: "secondary", disabled: true, onclick: () => c.press("gripper") },
       "Open / close the gripper");
     this.pad = h("p", { id: "pad-state", class: "muted" }, "No gamepad seen yet: press a button on it to connect it.");
+    // a real robot: it moves only while the enabling button is held; its error is shown here
+    this.robotText = h("span", {});
+    this.recover = h("button", { type: "button", id: "recover-robot", hidden: true, onclick: () => this.recoverRobot() },
+      "Recover the robot");
+    this.robot = h("p", { id: "robot-note", class: "card", role: "status", hidden: true }, this.robotText, " ", this.recover);
     const help = `Press Record, then drive: the stick or the ${KEY_NAMES.stick} (while the page has the focus, `
       + `not while typing in a field). Gripper: button ${BUTTONS.gripper.names} or ${KEY_NAMES.gripper}. Next mode: `
       + `button ${BUTTONS.mode.names} or ${KEY_NAMES.mode}. Each recording starts from the start pose; there is no `
@@ -76,6 +81,7 @@ class Recorder {
             h("div", { class: "actions tight" }, this.nextMode, this.gripper)),
           h("div", { class: "card" }, h("h3", { class: "card-title" }, "Subtasks in this recording"), this.subtasks.element),
           this.pad,
+          this.robot,
           this.connection.element,
           h("div", { class: "actions tight" },
             h("button", { type: "button", id: "close-session", class: "secondary", onclick: () => this.close() },
@@ -94,6 +100,18 @@ class Recorder {
       return { ...input, edges: { ...input.edges, reset: 0 } };
     } });
     this.setRecording(Boolean(status.live && status.live.running));
+  }
+
+  /** The experimenter's recovery of the robot's error, after a check that the arm is safe. */
+  async recoverRobot() {
+    if (!(await confirmAction("Recover the robot from its error? First check that the arm and its workspace are clear and safe.",
+      { action: "Recover the robot" }))) return;
+    try {
+      await adminApi("POST", "/api/admin/demos/session/recover");
+      announce("The robot is recovered.");
+    } catch (err) {
+      showError(`Could not recover the robot: ${err.message}`);
+    }
   }
 
   /** Close the session (its runtime stops and frees its slot), then start the page afresh. */
@@ -132,6 +150,14 @@ class Recorder {
   }
 
   onStatus(s) {
+    const arm = s.arm || {};
+    this.robot.hidden = !arm.needs_enable;
+    const robot = !arm.needs_enable ? "" : arm.fault
+      ? `The robot stopped: ${arm.fault}. See to the arm, then recover it.`
+      : `A real robot: it moves only while you hold ${ENABLE.names} or ${KEY_NAMES.enable} (now ${arm.enabled ? "held" : "not held"}). `
+        + "A recording first takes the arm to its start pose while the button is held; the subtasks are not detected.";
+    if (this.robotText.textContent !== robot) this.robotText.textContent = robot;
+    this.recover.hidden = !arm.fault;
     if (s.running) {
       if (!this.recording && !this.busy) this.setRecording(true); // started elsewhere (another tab)
       if (typeof s.t_left === "number") this.time.textContent = clock(MAX_RECORDING_S - s.t_left);
