@@ -140,6 +140,11 @@ class FrankaArm:
             return outcome["done"]
         if "error" in outcome:
             exc = outcome["error"]
+            if isinstance(exc, franky.RealtimeException):
+                raise RobotUnavailableError(
+                    f"libfranka refuses to drive the Franka at {host!r} from this machine: {exc} A real arm "
+                    "needs a real-time (PREEMPT_RT) kernel; TELEOP_STUDY_ROBOT_REALTIME=false is only for "
+                    "franky-sim") from exc
             raise RobotUnavailableError(f"no Franka answers at {host!r} ({type(exc).__name__}: {exc}); "
                                         f"{hint}") from exc
         raise RobotUnavailableError(f"no Franka answered at {host!r} within {timeout_s:g} s; {hint}")

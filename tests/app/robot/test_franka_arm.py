@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -216,6 +217,13 @@ def test_a_reflex_stops_the_arm_is_reported_with_the_robots_message_and_recovere
         q0 = arm.joint_positions()
         drive(arm, 0.5, joint(0, 0.2), measure=False)  # recovered: it moves again
         assert arm.fault is None and arm.joint_positions()[0] - q0[0] > 0.03
+
+
+def test_without_a_real_time_kernel_a_real_arm_is_refused_with_why(franky_sim):
+    if Path("/sys/kernel/realtime").exists():
+        pytest.skip("this kernel is real-time")
+    with pytest.raises(RobotUnavailableError, match="real-time .*PREEMPT_RT"):
+        FrankaArm(franky_sim.host, realtime=True)
 
 
 def test_no_robot_at_the_host_says_so_at_start():
