@@ -70,6 +70,48 @@ def test_a_command_moves_the_arm_no_faster_than_the_limit(franky_sim):
         assert moved[0] > 0.1 and np.abs(moved[1:]).max() < 0.01
 
 
+def robot_time(arm: FrankaArm) -> float:
+    """The robot's own clock [s] (franky-sim's loop runs behind the wall clock under load)."""
+    return float(arm.robot.state.time.to_sec())
+
+
+def test_acceleration_and_jerk_keep_to_their_fractions_of_the_robots_limits(franky_sim):
+    limits = SafetyLimits(acceleration_factor=0.5, jerk_factor=0.1)
+    with FrankaArm(franky_sim.host, limits) as arm:
+        arm.enabled = True
+        acc = np.asarray(arm.robot.joint_acceleration_limit.get())  # [rad/s^2]
+        jerk = np.asarray(arm.robot.joint_jerk_limit.get())  # [rad/s^3]
+        arm.step(np.zeros(7))
+        # the start of a push on joint 1, read as often as the robot reports (1 kHz)
+        seen: dict[float, float] = {}
+        sent, end = -1.0, time.monotonic() + 0.4
+        while time.monotonic() < end:
+            if time.monotonic() - sent >= arm.dt:
+                arm.step(joint(0, 1.0)(arm))
+                sent = time.monotonic()
+            state = arm.robot.state
+            seen[round(state.time.to_sec(), 4)] = state.dq_d[0]
+        t = np.array(sorted(seen))
+        speed = np.array([seen[k] for k in t])
+        target = arm.velocity_limits[0]
+        ramp = t[np.argmax(speed > 0.9 * target)] - t[np.argmax(speed > 1e-3)]  # [s]
+        # the quickest 0-to-90% a jerk-limited generator allows: 0.9 v / a, plus a / j for the
+        # acceleration's own ramp; at the robot's full limits it would take 0.02 s
+        a, j = limits.acceleration_factor * acc[0], limits.jerk_factor * jerk[0]
+        quickest = 0.9 * target / a + a / j
+        assert ramp >= 0.85 * quickest, (ramp, quickest)
+        # then a stop at the loop's rate: the mean acceleration over each period, on the robot's clock
+        times, speeds = [], []
+        for _ in range(45):
+            arm.step(np.zeros(7))
+            times.append(robot_time(arm))
+            speeds.append(np.asarray(arm.robot.state.dq_d))
+            time.sleep(arm.dt)
+        mean_acc = np.abs(np.diff(speeds, axis=0)) / np.maximum(np.diff(times), 1e-6)[:, None]
+        assert np.all(mean_acc.max(axis=0) <= 1.1 * limits.acceleration_factor * acc), mean_acc.max(axis=0)
+        assert arm.fault is None
+
+
 def test_nothing_moves_while_the_enabling_button_is_up(franky_sim):
     with FrankaArm(franky_sim.host) as arm:
         q0 = arm.joint_positions()
