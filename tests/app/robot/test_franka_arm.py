@@ -70,11 +70,6 @@ def test_a_command_moves_the_arm_no_faster_than_the_limit(franky_sim):
         assert moved[0] > 0.1 and np.abs(moved[1:]).max() < 0.01
 
 
-def robot_time(arm: FrankaArm) -> float:
-    """The robot's own clock [s] (franky-sim's loop runs behind the wall clock under load)."""
-    return float(arm.robot.state.time.to_sec())
-
-
 def test_acceleration_and_jerk_keep_to_their_fractions_of_the_robots_limits(franky_sim):
     limits = SafetyLimits(acceleration_factor=0.5, jerk_factor=0.1)
     with FrankaArm(franky_sim.host, limits) as arm:
