@@ -170,6 +170,7 @@ class StateOut(BaseModel):
     next: str = Field(description="what comes next, in plain words")
     view: str | None = Field(None, description="path of the live 3-D view of this session")
     live: dict | None = None
+    robot: bool = Field(False, description="a real robot: it moves only while the enabling button is held")
 
 
 class AnswersIn(Strict):

@@ -64,6 +64,12 @@ def test_the_arm_moves_only_while_shift_is_held_and_the_experimenter_marks_by_ke
     page.goto(enrolled["link"])
     page.check("#consent-box")
     page.get_by_role("button", name="I agree — begin").click()
+    # the controller check tells of the enabling button and shows it held
+    page.wait_for_selector(".keys-table th:has-text('Let the robot move')")
+    page.wait_for_selector("#stick-readout:has-text('enabling button not held')")
+    page.keyboard.down("Shift")
+    page.wait_for_selector("#stick-readout:has-text('enabling button held')")
+    page.keyboard.up("Shift")
     page.get_by_role("button", name="The controls work — continue").click()
     page.click("#start-trial")
     page.wait_for_selector("#connection.open")

@@ -54,7 +54,8 @@ def state_out(ctx, where: Where, participant_id: int) -> StateOut:
     live = ctx.live.participant_status(participant_id)
     return StateOut(status=where.state.status, step=out_step, attempt=where.state.attempt,
                     running=where.state.running, next=next_words(where),
-                    view=ctx.live.view_path(participant_id), live=live)
+                    view=ctx.live.view_path(participant_id), live=live,
+                    robot=ctx.live.runtime_config.robot is not None)
 
 
 @router.get("/state", response_model=StateOut)

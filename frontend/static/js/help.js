@@ -1,7 +1,7 @@
 // What each control does, on the gamepad and on the keyboard (one table, used on several screens).
 
 import { h } from "./dom.js";
-import { BUTTONS } from "./gamepad.js";
+import { BUTTONS, ENABLE } from "./gamepad.js";
 import { KEY_NAMES } from "./keyboard.js";
 
 const ROWS = [
@@ -11,11 +11,15 @@ const ROWS = [
   ["Put the robot back at its start", `button ${BUTTONS.reset.names}`, KEY_NAMES.reset],
 ];
 
-export function controlsTable(caption = "The controls") {
+/** The table of the controls; `robot`: a real robot, which moves only while the enabling
+ * button is held (its row comes first). */
+export function controlsTable(caption = "The controls", robot = false) {
+  const rows = robot ? [["Let the robot move (hold it; let go and the robot stops)", `hold ${ENABLE.names}`,
+    `hold ${KEY_NAMES.enable}`], ...ROWS] : ROWS;
   return h("table", { class: "keys-table" },
     h("caption", { class: "visually-hidden" }, caption),
     h("thead", {}, h("tr", {}, h("th", { scope: "col" }, "To"), h("th", { scope: "col" }, "Gamepad"),
       h("th", { scope: "col" }, "Keyboard"))),
-    h("tbody", {}, ROWS.map(([what, pad, keys]) =>
+    h("tbody", {}, rows.map(([what, pad, keys]) =>
       h("tr", {}, h("th", { scope: "row" }, what), h("td", {}, pad), h("td", {}, keys)))));
 }

@@ -33,7 +33,7 @@ export function show(root, app) {
     h("div", { class: "actions" }, start,
       h("button", { type: "button", class: "secondary", onclick: () => app.recheck() }, "Check the controller again")),
     h("h2", {}, "Reminder: the controls"),
-    controlsTable()].filter(Boolean));
+    controlsTable("The controls", Boolean(state.robot))].filter(Boolean));
   return {
     update(s) {
       const words = root.querySelector("#next-words");

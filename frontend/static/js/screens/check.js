@@ -28,7 +28,7 @@ export function show(root, app) {
   root.append(
     h("h1", {}, "Instructions and controller check"),
     h("p", { class: "lead" }, "In each trial, move the robot to the cup on the blue box, close the gripper around it, lift it, pour its contents into the red container, then throw the cup into the green bin. You can put the robot back at its start at any time."),
-    controlsTable(),
+    controlsTable("The controls", Boolean(app.state && app.state.robot)),
     h("h2", {}, "Try the controls"),
     status,
     h("div", { class: "check-grid" },
@@ -58,7 +58,8 @@ export function show(root, app) {
     const [x, y] = input.axes;
     dot.style.left = `${50 + x * 43}%`;
     dot.style.top = `${50 - y * 43}%`;
-    readout.textContent = `x ${x.toFixed(2)}, y ${y.toFixed(2)}${input.source ? ` (${input.source})` : ""}`;
+    readout.textContent = `x ${x.toFixed(2)}, y ${y.toFixed(2)}${input.source ? ` (${input.source})` : ""}`
+      + (app.state && app.state.robot ? `; enabling button ${input.enable ? "held" : "not held"}` : "");
     for (const name of Object.keys(NAMES)) {
       if (input.edges[name]) {
         counts[name] += input.edges[name];

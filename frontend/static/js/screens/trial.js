@@ -128,7 +128,8 @@ export function show(root, app) {
       const arm = s.arm || {};
       enableNote.hidden = !arm.needs_enable;
       faultNote.hidden = !arm.fault;
-      const held = arm.enabled ? "Held: the robot may move." : "Not held: the robot stays still.";
+      const held = (arm.enabled ? "Held: the robot may move." : "Not held: the robot stays still.")
+        + (arm.resetting ? " It is going back to its start position while the button is held." : "");
       if (arm.needs_enable && enableState.textContent !== held) enableState.textContent = held;
       modeBox.hidden = !s.mode;
       if (s.mode && s.mode !== lastMode) {
