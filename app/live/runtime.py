@@ -417,11 +417,12 @@ class SessionRuntime(LiveSession):
 
     def _watch_fault(self, now: float) -> None:
         """A real arm's error ends the running trial (aborted: it is offered again) and is
-        reported once as ``robot_fault``; its recovery as ``robot_recovered``."""
+        reported once as ``robot_fault`` (a failed recovery may change its message: the
+        status shows the latest); its recovery as ``robot_recovered``."""
         fault = self.world.fault
-        if fault == self._fault:
+        was, self._fault = self._fault, fault
+        if (fault is None) == (was is None):
             return
-        self._fault = fault
         if fault is None:
             self._emit("robot_recovered", {})
             return

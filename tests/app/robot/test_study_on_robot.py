@@ -155,6 +155,48 @@ def test_a_reflex_ends_the_trial_the_dashboard_shows_it_and_the_experimenter_rec
         db.dispose()
 
 
+def test_a_robot_lost_mid_trial_stops_it_and_the_dashboard_says_so(franky_sim, tmp_path):
+    server = hardware_server(tmp_path, franky_sim.host).start()
+    admin = server.admin()
+    try:
+        study = admin.get("/api/admin/studies").json()[0]
+        enrolled = admin.post(f"/api/admin/studies/{study['id']}/participants", json={}).json()
+        pid = enrolled["id"]
+        p = ScriptedParticipant(server.url, enrolled["token"])
+        step = p._call("POST", "/consent")["step"]["id"]
+
+        def unplug_once_running() -> None:
+            deadline = time.monotonic() + 120
+            while time.monotonic() < deadline:
+                live = [s for s in admin.get("/api/admin/live").json()["sessions"] if s["participant_id"] == pid]
+                if live and live[0]["clock"] == "running":
+                    franky_sim.kill()  # the cable pulled, the controller gone
+                    return
+                time.sleep(0.1)
+
+        robot = threading.Thread(target=unplug_once_running)
+        robot.start()
+        state = p.run_trial(step)
+        robot.join(10)
+        assert state["step"]["id"] == step and not state["running"]  # ended, offered again
+        live = next(s for s in admin.get("/api/admin/live").json()["sessions"] if s["participant_id"] == pid)
+        assert live["arm"]["fault"], live["arm"]  # the dashboard says why the robot stopped
+        r = admin.post(f"/api/admin/participants/{pid}/robot/recover")
+        assert r.status_code == 409 and "did not recover" in r.text  # a robot that is gone stays stopped
+        p.close()
+    finally:
+        admin.close()
+        server.stop()
+    db = Database(server.database_url)
+    try:
+        with db.session() as s:
+            faults = storage.list_events(s, participant_id=pid, kind="robot_fault")
+            assert len(faults) == 1 and faults[0].payload["message"]
+            assert [t.status.value for t in storage.list_trials(s, participant_id=pid)] == ["aborted"]
+    finally:
+        db.dispose()
+
+
 def test_hardware_mode_without_a_robot_says_so_at_start(tmp_path):
     server = hardware_server(tmp_path, "127.0.0.97")
     with pytest.raises(RuntimeError) as caught:
