@@ -143,12 +143,16 @@ def _client(port: int, seconds: float) -> subprocess.Popen:
     return proc
 
 
-def stream_to_client(world: World, seconds: float) -> dict:
-    """The loop at the control rate (step, push) with one websocket client watching."""
+def stream_to_client(world: World, seconds: float, public_api: bool = False) -> dict:
+    """The loop at the control rate (step, push) with one websocket client watching;
+    ``public_api``: the poses through viser's public setters and ``atomic()``/``flush()``
+    only (the reference for the stream's fast path)."""
     world.reset_scene()
     server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
     try:
         stream = SceneStream(server, world)
+        if public_api:
+            stream.writer.fast = False
         controller = ModeSwitching()
         client = _client(server.get_port(), seconds + 2.0)
         time.sleep(1.0)  # the scene's replay (meshes) reaches the client first
@@ -199,6 +203,7 @@ def run(physics_steps: int = 600, control_steps: int = 600, stream_seconds: floa
     controllers.update({v: ActionMapControl(m) for v, m in maps().items()})
     result["control_step"] = {name: control_step(world, c, control_steps) for name, c in controllers.items()}
     result["stream"] = stream_to_client(world, stream_seconds)
+    result["stream_public_api"] = stream_to_client(world, stream_seconds, public_api=True)
 
     print(f"{'measure':<42s} {'p50':>10s} {'p99':>10s}  {'target':<14s}")
     for key, label in (("with_contents", f"physics RTF, {full['spheres']} spheres in the cup"),
@@ -215,6 +220,9 @@ def run(physics_steps: int = 600, control_steps: int = 600, stream_seconds: floa
          f"{push['p99_ms']:.3f} ms", "p99 <= 2 ms", push["p99_ms"] <= TARGETS["viser_frame_p99_ms"])
     _row("  its CPU time (no waits for the GIL/cpu)", f"{push['cpu']['p50_ms']:.3f} ms",
          f"{push['cpu']['p99_ms']:.3f} ms", "(reference)", None)
+    public = result["stream_public_api"]["push"]
+    _row("  viser's public setters only (reference)", f"{public['p50_ms']:.3f} ms", f"{public['p99_ms']:.3f} ms",
+         f"{public['p99_ms'] / max(push['p99_ms'], 1e-9):.1f}x p99", None)
     _row("client pose frames per s", f"{client['pose_frames_per_s']:.1f}", "", ">= 55",
          client["pose_frames_per_s"] >= TARGETS["client_fps"])
     noise = result["machine"]["noise"]
