@@ -47,6 +47,7 @@ EVENT_FLUSH_S = 0.25
 MAX_PENDING_EVENTS = 100_000  # per participant, while the database is away
 TRIAL_END_RETRY_S = 120.0  # how long the end of a trial is retried while the database is away
 ABANDON_CHECK_S = 1.0  # how often sessions whose page has gone are looked for
+STATUS_FOLLOWS_S = 2.0  # a command's effect reaches a worker's status within this [s] (its batches: 50 ms)
 
 
 class _Reports(TypedDict):
@@ -231,8 +232,14 @@ class LiveHub:
         self._existing_or_404(participant_id).mark(subtask).result(timeout=5.0)
 
     def recover(self, participant_id: int) -> None:
-        """The experimenter's recovery of the robot's error in the participant's session."""
-        self._existing_or_404(participant_id).recover().result(timeout=10.0)
+        """The experimenter's recovery of the robot's error in the participant's session;
+        returns once the session's status says so too (a worker's status follows its reply
+        within a batch period), so that the dashboard and the next trial's start see it."""
+        runtime = self._existing_or_404(participant_id)
+        runtime.recover().result(timeout=10.0)
+        deadline = time.monotonic() + STATUS_FOLLOWS_S
+        while (runtime.status().get("arm") or {}).get("fault") and time.monotonic() < deadline:
+            time.sleep(0.01)
 
     def _existing_or_404(self, participant_id: int) -> LiveSession:
         runtime = self.existing(participant_id)

@@ -55,7 +55,10 @@ def test_a_short_live_load_run_reports_every_figure(tmp_path, capsys):
     run = json.loads(report.read_text())["runs"][0]
     assert run["sessions"] == 2 and len(run["per_session"]) == 2
     for s in run["per_session"]:
-        assert s["ticks"] > 0.5 * 60 * 4 and s["client_fps"] > 10 and s["input_to_flush_p99_ms"] > 0
+        # the dashboard's copies of a worker's statistics are up to a second old at each end of
+        # the 4 s run: the ticks between them cover 2 s or more, the rate is on their own clock
+        assert s["ticks"] >= 0.5 * 60 * 2 and s["rate_hz"] > 30
+        assert s["client_fps"] > 10 and s["input_to_flush_p99_ms"] > 0
         assert s["inputs_per_s"] > 30 and not s["errors"]
     assert run["median"]["server"]["cpu_pct_median"] > 1 and run["median"]["server"]["rss_mb_start"] > 100
     assert run["sample_writer"]["state"] == "ok" and run["sample_writer"]["written"] > 0
