@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -23,6 +24,43 @@ def hardware_server(tmp_path: Path, host: str) -> ServerProcess:
     return ServerProcess(f"sqlite:///{tmp_path / 'study.db'}", tmp_path, env={
         "TELEOP_STUDY_ROBOT": "franka", "TELEOP_STUDY_ROBOT_HOST": host,
         "TELEOP_STUDY_ROBOT_REALTIME": "false"})  # franky-sim: any kernel
+
+
+def enrol_and_consent(server: ServerProcess, admin) -> tuple[int, str, ScriptedParticipant, str]:
+    """A new participant through consent: (id, link token, their scripted page, first trial step)."""
+    study = admin.get("/api/admin/studies").json()[0]
+    enrolled = admin.post(f"/api/admin/studies/{study['id']}/participants", json={}).json()
+    page = ScriptedParticipant(server.url, enrolled["token"])
+    step = page._call("POST", "/consent")["step"]["id"]
+    return enrolled["id"], enrolled["token"], page, step
+
+
+def live_session(admin, pid: int) -> dict | None:
+    """The participant's row of the dashboard's live sessions, or None."""
+    return next((s for s in admin.get("/api/admin/live").json()["sessions"] if s["participant_id"] == pid), None)
+
+
+def session_of(admin, pid: int) -> dict:
+    """The participant's live session row, which must be there."""
+    live = live_session(admin, pid)
+    assert live is not None, f"participant {pid} has no live session"
+    return live
+
+
+def once_the_clock_runs(admin, pid: int, act: Callable[[], None]) -> threading.Thread:
+    """A started thread that does ``act()`` once the participant's trial clock runs."""
+    def watch() -> None:
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline:
+            live = live_session(admin, pid)
+            if live and live["clock"] == "running":
+                act()
+                return
+            time.sleep(0.1)
+
+    thread = threading.Thread(target=watch)
+    thread.start()
+    return thread
 
 
 def mark_when_running(server: ServerProcess, pid: int, done: threading.Event, marked: list[str]) -> None:
@@ -97,45 +135,25 @@ def test_a_whole_condition_on_the_robot_through_http_and_websocket(franky_sim, t
             assert not [e for e in events if e.kind == "robot_fault"]
     finally:
         db.dispose()
-    assert json.dumps(marks)  # stored as JSON
 
 
 def test_a_reflex_ends_the_trial_the_dashboard_shows_it_and_the_experimenter_recovers(reflex_franky_sim, tmp_path):
     server = hardware_server(tmp_path, reflex_franky_sim.host).start()
     admin = server.admin()
     try:
-        study = admin.get("/api/admin/studies").json()[0]
-        enrolled = admin.post(f"/api/admin/studies/{study['id']}/participants", json={}).json()
-        pid = enrolled["id"]
-        p = ScriptedParticipant(server.url, enrolled["token"])
-        state = p._call("POST", "/consent")
-        step = state["step"]["id"]
-
-        def session() -> dict:
-            return next(s for s in admin.get("/api/admin/live").json()["sessions"] if s["participant_id"] == pid)
-
-        def reflex_once_running() -> None:
-            deadline = time.monotonic() + 120
-            while time.monotonic() < deadline:
-                live = [s for s in admin.get("/api/admin/live").json()["sessions"] if s["participant_id"] == pid]
-                if live and live[0]["clock"] == "running":
-                    reflex_franky_sim.reflex()
-                    return
-                time.sleep(0.1)
-
-        robot = threading.Thread(target=reflex_once_running)
-        robot.start()
+        pid, token, p, step = enrol_and_consent(server, admin)
+        robot = once_the_clock_runs(admin, pid, reflex_franky_sim.reflex)
         state = p.run_trial(step)
         robot.join(10)
         assert state["step"]["id"] == step and not state["running"]  # the same trial, offered again
-        fault = session()["arm"]["fault"]
+        fault = session_of(admin, pid)["arm"]["fault"]
         assert fault and "cartesian_reflex" in fault  # the robot's message, on the dashboard
         ended = [m for m in p.received if isinstance(m, dict) and m.get("type") == "status" and m.get("last_end")]
         assert ended[-1]["last_end"]["robot_stopped"]
-        r = p.http.post(f"/api/p/{enrolled['token']}/trials/{step}/start")
+        r = p.http.post(f"/api/p/{token}/trials/{step}/start")
         assert r.status_code == 409 and "must recover it first" in r.text  # not before the experimenter's recovery
         assert admin.post(f"/api/admin/participants/{pid}/robot/recover").status_code == 204
-        assert session()["arm"]["fault"] is None
+        assert session_of(admin, pid)["arm"]["fault"] is None
         r = admin.post(f"/api/admin/participants/{pid}/robot/recover")
         assert r.status_code == 409 and "no error" in r.text
         state = p.run_trial(step)  # the repeated trial runs to its end
@@ -159,27 +177,12 @@ def test_a_robot_lost_mid_trial_stops_it_and_the_dashboard_says_so(franky_sim, t
     server = hardware_server(tmp_path, franky_sim.host).start()
     admin = server.admin()
     try:
-        study = admin.get("/api/admin/studies").json()[0]
-        enrolled = admin.post(f"/api/admin/studies/{study['id']}/participants", json={}).json()
-        pid = enrolled["id"]
-        p = ScriptedParticipant(server.url, enrolled["token"])
-        step = p._call("POST", "/consent")["step"]["id"]
-
-        def unplug_once_running() -> None:
-            deadline = time.monotonic() + 120
-            while time.monotonic() < deadline:
-                live = [s for s in admin.get("/api/admin/live").json()["sessions"] if s["participant_id"] == pid]
-                if live and live[0]["clock"] == "running":
-                    franky_sim.kill()  # the cable pulled, the controller gone
-                    return
-                time.sleep(0.1)
-
-        robot = threading.Thread(target=unplug_once_running)
-        robot.start()
+        pid, _token, p, step = enrol_and_consent(server, admin)
+        robot = once_the_clock_runs(admin, pid, franky_sim.kill)  # the cable pulled, the controller gone
         state = p.run_trial(step)
         robot.join(10)
         assert state["step"]["id"] == step and not state["running"]  # ended, offered again
-        live = next(s for s in admin.get("/api/admin/live").json()["sessions"] if s["participant_id"] == pid)
+        live = session_of(admin, pid)
         assert live["arm"]["fault"], live["arm"]  # the dashboard says why the robot stopped
         r = admin.post(f"/api/admin/participants/{pid}/robot/recover")
         assert r.status_code == 409 and "did not recover" in r.text  # a robot that is gone stays stopped
