@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import re
 from pathlib import Path
 
 import pytest
@@ -137,3 +138,20 @@ def test_links_that_participants_could_not_use_are_warned_of(base, kinds):
     from app.api.link_address import link_warnings
 
     assert [w["kind"] for w in link_warnings(base)] == kinds
+
+
+def test_hardware_mode_settings_make_the_robot_and_bad_ones_are_named(monkeypatch):
+    monkeypatch.setenv("TELEOP_STUDY_ROBOT", "franka")
+    monkeypatch.setenv("TELEOP_STUDY_ROBOT_HOST", " 172.16.0.2 ")
+    monkeypatch.setenv("TELEOP_STUDY_ROBOT_WORKSPACE_UPPER", "0.7, 0.5, 0.6")
+    robot = load_settings(admin_password=None).robot_target
+    assert robot is not None and robot.host == "172.16.0.2" and robot.realtime
+    assert robot.limits.workspace_upper == (0.7, 0.5, 0.6) and robot.limits.max_joint_velocity == 0.3
+    assert load_settings(admin_password=None, robot="sim").robot_target is None
+    for overrides, named in (({"robot_host": None}, "TELEOP_STUDY_ROBOT_HOST, the Franka's FCI address"),
+                             ({"live_warm_workers": 2}, "TELEOP_STUDY_LIVE_WARM_WORKERS cannot be used"),
+                             ({"robot_workspace_lower": "0.15,-0.6"}, "TELEOP_STUDY_ROBOT_WORKSPACE_LOWER: give x,y,z"),
+                             ({"robot_workspace_lower": "1,1,1"}, "lower < upper"),
+                             ({"robot_max_joint_velocity": 3.0}, "TELEOP_STUDY_ROBOT_MAX_JOINT_VELOCITY")):
+        with pytest.raises(ConfigError, match=re.escape(named)):
+            load_settings(admin_password=None, **overrides)
